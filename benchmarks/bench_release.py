@@ -35,6 +35,7 @@ from graspdata.checks import check_release  # noqa: E402
 from graspdata.config import ObjectSetConfig, ObjectsStageConfig, parse_config  # noqa: E402
 from graspdata.objects.stage import build_objects  # noqa: E402
 from graspdata.objects.table import objects_dir, read_records, write_table  # noqa: E402
+from graspdata.release import layout  # noqa: E402
 from graspdata.release.stage import run_release_stage  # noqa: E402
 from tests.release.synthetic import fast_processing, write_synthetic_trials  # noqa: E402
 
@@ -98,8 +99,8 @@ def run_once(work: Path, out: Path) -> dict[str, float]:
     objects = pq.read_table(release / "objects.parquet").to_pylist()
     middle = objects[len(objects) // 2]
     start = time.perf_counter()
-    experience = pq.ParquetFile(release / middle["grasps_file"]).read_row_group(
-        middle["grasps_row_group"]
+    experience = pq.ParquetFile(release / middle["grasps_file"]).read_row_groups(
+        layout.object_row_groups(middle)
     )
     experience_s = time.perf_counter() - start
     assert experience.num_rows == middle["n_train"] + middle["n_val"] + middle["n_test"]

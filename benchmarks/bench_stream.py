@@ -9,7 +9,8 @@ split 6:2:2) with the release writer: one processed box cloned per object id
 (``bench_release.build_workdir``), trials from ``tests/release/synthetic.py`` (a
 fixture, not data). Then streams its train split with batch 512 and times, per repeat:
 
-- ``raw``: the bound, pyarrow reading the same row groups and columns, nothing else;
+- ``raw``: the bound, pyarrow reading the same row groups and columns, nothing else
+  (each experience's train row group, a group of consecutive experiences per call);
 - ``batched``: batched mode, clouds per batch (the headline ``samples_per_s``);
   ``batched_2_workers`` the same through ``StreamLoader(num_workers=2)`` (worker
   start included); ``batched_stacked_clouds`` with one cloud per sample;
@@ -18,7 +19,8 @@ fixture, not data). Then streams its train split with batch 512 and times, per r
 
 Slow configurations stream only their first ``--cap`` samples. Resident memory is
 sampled every 20 batches of one batched pass; ``rss_growth_mb`` is its largest value
-minus the value after the first experience. Prints a table, ends with one JSON line.
+minus the value after the first 10 % of the samples (the warm-up). Prints a table,
+ends with one JSON line.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from graspdata.objects.table import read_records  # noqa: E402
 from graspdata.release.stage import run_release_stage  # noqa: E402
 from graspdata.stream import ExperienceStream, StreamLoader, open_release  # noqa: E402
 from graspdata.stream.columns import SAMPLE_COLUMNS  # noqa: E402
+from graspdata.stream.gather import GROUP_EXPERIENCES  # noqa: E402
 from graspdata.transforms import Augmentation  # noqa: E402
 from tests.release.synthetic import write_synthetic_trials  # noqa: E402
 
@@ -69,19 +72,30 @@ def rss_mb() -> float:
 
 
 def raw_read(release_path: Path) -> int:
-    """Read every experience's row group with pyarrow; the train samples it holds."""
+    """Read every experience's train row group with pyarrow; the samples it holds.
+
+    The same bytes as the stream, read the fastest plain way: the columns the stream
+    decodes (``SAMPLE_COLUMNS`` but ``split``, which row-group statistics prove), and
+    the row groups of ``GROUP_EXPERIENCES`` consecutive experiences of a part file per
+    ``read_row_groups`` call, as the stream's read-ahead groups them.
+    """
     import pyarrow.parquet as pq
 
     release = open_release(release_path)
+    columns = [c for c in SAMPLE_COLUMNS if c != "split"]
     files: dict[str, pq.ParquetFile] = {}
+    experiences = release.experiences()
     samples = 0
-    for experience in release.experiences():
-        if experience.grasps_file not in files:
-            files[experience.grasps_file] = release.parquet_file(experience.grasps_file)
-        files[experience.grasps_file].read_row_group(
-            experience.grasps_row_group, columns=list(SAMPLE_COLUMNS)
-        )
-        samples += experience.num_grasps("train")
+    for start in range(0, len(experiences), GROUP_EXPERIENCES):
+        by_file: dict[str, list[int]] = {}
+        for experience in experiences[start : start + GROUP_EXPERIENCES]:
+            group = experience.row_groups["train"]
+            if group is not None:
+                by_file.setdefault(experience.grasps_file, []).append(group)
+        for relpath, groups in by_file.items():
+            if relpath not in files:
+                files[relpath] = release.parquet_file(relpath)
+            samples += files[relpath].read_row_groups(groups, columns=columns).num_rows
     return samples
 
 
@@ -96,13 +110,17 @@ def count(items: Iterable[dict], cap: int | None) -> int:
 
 
 def measure_rss(release_path: Path) -> tuple[float, float]:
-    """(RSS after the first experience, largest RSS later) over one batched pass, MB."""
+    """(RSS after the first 10 % of samples, largest RSS later) over one batched pass, MB.
+
+    The first tenth warms up what a stream keeps for good (pyarrow's memory pool, the
+    read-ahead groups, numpy's allocations); growth after it is what scales with data.
+    """
     stream = ExperienceStream(release_path, batch_size=BATCH)
-    first = stream.counts[0]
+    warm = stream.total_samples // 10
     seen, baseline, peak = 0, None, 0.0
     for index, batch in enumerate(stream):
         seen += len(batch["experience"])
-        if baseline is None and seen >= first:
+        if baseline is None and seen >= warm:
             baseline = rss_mb()
         if index % 20 == 0:
             peak = max(peak, rss_mb())
@@ -178,7 +196,7 @@ def main() -> None:
         "repeats": args.repeats,
         "setup_s": round(setup_s, 1),
         **{f"{name}_samples_per_s": round(rate) for name, rate in median.items()},
-        "rss_after_first_experience_mb": round(rss_base, 1),
+        "rss_after_warmup_mb": round(rss_base, 1),
         "samples_per_s": round(median["batched"]),
         "raw_samples_per_s": round(median["raw"]),
         "raw_ratio": round(median["batched"] / median["raw"], 3),

@@ -12,6 +12,7 @@ import numpy as np
 from graspdata.checks.files import path_problem
 from graspdata.checks.report import CheckReport
 from graspdata.release import layout
+from graspdata.release.clouds import CLOUD_CHUNK_OBJECTS, cloud_chunk_shape
 
 NORMAL_NORM_TOLERANCE = 1e-3
 DATASHEET_SECTIONS = (
@@ -49,8 +50,14 @@ def check_clouds(
             continue
         if array.dtype != np.float32:
             report.add("clouds", file, f"{name} has dtype {array.dtype}, expected float32")
-        if tuple(array.chunks) != (1, n_points, 3):
-            report.add("clouds", file, f"{name} chunks {array.chunks} != one chunk per object")
+        expected_chunks = cloud_chunk_shape(len(order), n_points)
+        if tuple(array.chunks) != expected_chunks:
+            report.add(
+                "clouds",
+                file,
+                f"{name} chunks {array.chunks} != {expected_chunks} "
+                f"(up to {CLOUD_CHUNK_OBJECTS} consecutive experiences per chunk)",
+            )
         arrays[name] = np.asarray(array[:])
     for name, values in arrays.items():
         for i in np.flatnonzero(~np.isfinite(values).all(axis=(1, 2)))[:5]:

@@ -19,7 +19,7 @@ import pyarrow.parquet as pq
 
 from graspdata.checks.columns import arrow_schema_problems, flags, rule_violations
 from graspdata.checks.report import CheckReport
-from graspdata.release.layout import GRASPS_SCHEMA, SPLITS
+from graspdata.release.layout import GRASPS_SCHEMA, ROW_GROUP_COLUMNS, SPLITS
 from graspdata.release.split import expected_counts, split_counts
 
 QUATERNION_NORM_TOLERANCE = 1e-4
@@ -370,7 +370,7 @@ def check_order(
     parts: list[str],
     report: CheckReport,
 ) -> None:
-    """Rows sorted by (experience, split, candidate); one row group per object and back."""
+    """Rows sorted by (experience, split, candidate); one row group per object and split."""
     if keys.num_rows == 0:
         return
     ids = [oid for oid, r in objects.items() if r["experience_index"] is not None]
@@ -397,32 +397,60 @@ def check_order(
         )
     if bad.size > _SHOWN:
         report.add("grasp-order", "grasps", f"{bad.size - _SHOWN} more rows out of order")
+    _check_row_groups(keys, objects, parts, report)
+
+
+def _check_row_groups(
+    keys: pa.Table,
+    objects: dict[str, dict[str, Any]],
+    parts: list[str],
+    report: CheckReport,
+) -> None:
+    """One row group per (object, split), and objects.parquet points at each of them."""
     groups = keys.group_by(["part", "row_group"]).aggregate(
-        [("object_id", "count_distinct"), ("object_id", "min")]
+        [("object_id", "count_distinct"), ("split", "count_distinct")]
     )
     for row in groups.to_pylist():
-        if row["object_id_count_distinct"] != 1:
-            report.add(
-                "grasp-order",
-                parts[row["part"]],
-                f"row group {row['row_group']} holds {row['object_id_count_distinct']} objects",
-            )
-    located = keys.group_by(["object_id", "part", "row_group"]).aggregate([])
-    places: dict[str, list[tuple[str, int]]] = defaultdict(list)
+        for column in ("object_id", "split"):
+            if row[f"{column}_count_distinct"] != 1:
+                report.add(
+                    "grasp-order",
+                    parts[row["part"]],
+                    f"row group {row['row_group']} holds {row[f'{column}_count_distinct']} "
+                    f"values of {column} (one object and one split per row group)",
+                )
+    located = keys.group_by(["object_id", "split", "part", "row_group"]).aggregate([])
+    places: dict[str, dict[str, list[tuple[str, int]]]] = defaultdict(lambda: defaultdict(list))
     for row in located.to_pylist():
-        places[row["object_id"]].append((parts[row["part"]], row["row_group"]))
-    for object_id, where in sorted(places.items()):
+        places[row["object_id"]][row["split"]].append((parts[row["part"]], row["row_group"]))
+    for object_id, by_split in sorted(places.items()):
         record = objects.get(object_id)
-        if len(where) > 1:
-            report.add(
-                "grasp-order", where[0][0], f"grasps spread over row groups {where}", object_id
-            )
-        elif record is not None and record["kept"]:
-            recorded = (record["grasps_file"], record["grasps_row_group"])
+        for split, where in sorted(by_split.items()):
+            if len(where) > 1:
+                report.add(
+                    "grasp-order",
+                    where[0][0],
+                    f"{split} grasps spread over row groups {where}",
+                    object_id,
+                )
+                continue
+            if record is None or not record["kept"] or split not in ROW_GROUP_COLUMNS:
+                continue
+            column = ROW_GROUP_COLUMNS[split]
+            recorded = (record["grasps_file"], record.get(column))
             if recorded != where[0]:
                 report.add(
                     "grasp-order",
                     "objects.parquet",
-                    f"grasps_file/grasps_row_group {recorded} but the grasps are in {where[0]}",
+                    f"grasps_file/{column} {recorded} but the {split} grasps are in {where[0]}",
+                    object_id,
+                )
+    for object_id, record in sorted(objects.items()):
+        for split, column in ROW_GROUP_COLUMNS.items():
+            if record["kept"] and record.get(column) is not None and split not in places[object_id]:
+                report.add(
+                    "grasp-order",
+                    "objects.parquet",
+                    f"{column} {record[column]} but the object has no {split} grasps",
                     object_id,
                 )

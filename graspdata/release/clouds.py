@@ -1,11 +1,13 @@
 """``clouds.zarr``: every kept object's complete surface point cloud and normals (Zarr v3).
 
 Arrays ``points`` and ``normals`` are float32 ``(n_kept, N, 3)`` (metres, object frame;
-unit outward normals) with one chunk per object, so reading one experience's cloud
-reads one chunk. Row ``i`` is experience ``i``; ``object_row[i]`` is the object's row in
-``objects.parquet`` and the root attribute ``object_ids`` names it. Chunks are Blosc
-(zstd, byte shuffle), the fastest reading codec measured here. Zarr writes no
-timestamps, so the same clouds give the same bytes.
+unit outward normals) in chunks of ``CLOUD_CHUNK_OBJECTS`` consecutive experiences: a
+stream walks experiences in order and reads a chunk per 32 of them (one chunk per
+object made the per-file overhead of Zarr ten times the cost of the data), while one
+experience's cloud is still a single ~1 ms chunk read. Row ``i`` is experience ``i``;
+``object_row[i]`` is the object's row in ``objects.parquet`` and the root attribute
+``object_ids`` names it. Chunks are Blosc (zstd, byte shuffle), the fastest reading
+codec measured here. Zarr writes no timestamps, so the same clouds give the same bytes.
 """
 
 from __future__ import annotations
@@ -18,6 +20,14 @@ import zarr
 from zarr.codecs import BloscCodec
 
 from graspdata.release.layout import CLOUD_NORMALS, CLOUD_OBJECT_ROW, CLOUD_POINTS, OBJECTS_TABLE
+
+# Experiences per chunk of points and normals (the stream's read window).
+CLOUD_CHUNK_OBJECTS = 32
+
+
+def cloud_chunk_shape(n_objects: int, n_points: int) -> tuple[int, int, int]:
+    """Chunk shape of ``points`` and ``normals`` for ``n_objects`` clouds of ``n_points``."""
+    return (min(CLOUD_CHUNK_OBJECTS, max(n_objects, 1)), n_points, 3)
 
 
 def chunk_codec() -> BloscCodec:
@@ -54,13 +64,16 @@ def write_clouds(
         array = root.create_array(
             name,
             shape=shape,
-            chunks=(1, n_points, 3),
+            chunks=cloud_chunk_shape(len(clouds), n_points),
             dtype="float32",
             compressors=chunk_codec(),
             attributes={"frame": "object (origin at the centre of mass)", "unit": unit},
         )
-        for row, cloud in enumerate(clouds):
-            array[row] = np.asarray(cloud[index], dtype=np.float32)
+        for start in range(0, len(clouds), CLOUD_CHUNK_OBJECTS):  # whole chunks, no rewrites
+            block = clouds[start : start + CLOUD_CHUNK_OBJECTS]
+            array[start : start + len(block)] = np.stack(
+                [np.asarray(cloud[index], dtype=np.float32) for cloud in block]
+            )
     rows = root.create_array(
         CLOUD_OBJECT_ROW, shape=(len(clouds),), chunks=(len(clouds),), dtype="int32"
     )

@@ -201,7 +201,7 @@ def _structure(m: Mapping[str, Any]) -> str:
     rows = [
         (f"`{MANIFEST}`", "identity, provenance, counts, experience order, sha256 of every file"),
         (f"`{OBJECTS_TABLE}`", "one row per object: kept, drop_reason, yield, experience_index"),
-        (f"`{GRASPS_DIR}/part-*.parquet`", "one row per grasp, one row group per object"),
+        (f"`{GRASPS_DIR}/part-*.parquet`", "one row per grasp, one row group per object and split"),
         (f"`{CLOUDS}`", "Zarr v3: points, normals (n_kept, N, 3) float32, object_row"),
         (f"`{MESHES_DIR}/<object_id>/`", "mesh.obj, hull_*.stl, object.xml (MuJoCo)"),
         (f"`{HAND_DIR}/`", f"the hand model used (`{hand['mjcf']}`)"),

@@ -162,7 +162,7 @@ def _differs(a: pa.Array, b: pa.Array) -> np.ndarray:
 
 def _object_grasps(release: Path, record: dict[str, Any]) -> pa.Table:
     part = pq.ParquetFile(release / record["grasps_file"])
-    return part.read_row_group(record["grasps_row_group"])
+    return part.read_row_groups(layout.object_row_groups(record))
 
 
 def _compare_grasps(diff: ReleaseDiff, a: pa.Table, b: pa.Table) -> None:
@@ -213,7 +213,7 @@ def diff_releases(a: Path, b: Path) -> ReleaseDiff:
     diff.experience_order_changed = manifest_a["experience_order"] != manifest_b["experience_order"]
     diff.objects_added = [o for o in objects_b if o not in objects_a]
     diff.objects_removed = [o for o in objects_a if o not in objects_b]
-    location = {"experience_index", "grasps_file", "grasps_row_group"}
+    location = {"experience_index", "grasps_file", *layout.ROW_GROUP_COLUMNS.values()}
     for object_id, row_a in objects_a.items():
         row_b = objects_b.get(object_id)
         if row_b is not None:

@@ -180,7 +180,7 @@ def export_hdf5(release: Path, out_dir: Path) -> list[Path]:
     for object_id in manifest["experience_order"]:
         record = objects[object_id]
         part = pq.ParquetFile(release / record["grasps_file"])
-        grasps = part.read_row_group(record["grasps_row_group"])
+        grasps = part.read_row_groups(layout.object_row_groups(record))
         inertia = _inertia(release / layout.MESHES_DIR / object_id / layout.MJCF_FILE)
         path = out_dir / f"{object_id}.h5"
         _write_object_file(path, grasps, record, manifest, sha256_file(manifest_path), inertia)

@@ -9,7 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 # Bump the major version when a reader of the previous layout would misread a release.
-FORMAT_VERSION = "1.0.0"
+# 2.0.0: one row group per (object, split) instead of one per object.
+FORMAT_VERSION = "2.0.0"
 
 MANIFEST = "manifest.json"
 OBJECTS_TABLE = "objects.parquet"
@@ -27,6 +28,9 @@ MJCF_FILE = "object.xml"
 HULL_GLOB = "hull_*.stl"
 
 SPLITS = ("train", "val", "test")
+
+# objects.parquet: the row group of grasps_file holding one split of an object (null: empty).
+ROW_GROUP_COLUMNS = {split: f"grasps_row_group_{split}" for split in SPLITS}
 
 GRASPS_SCHEMA = "grasps"
 OBJECTS_SCHEMA = "release-objects"
@@ -51,3 +55,12 @@ def release_dir(releases_dir: Path, name: str, version: str) -> Path:
 def data_card_copy_path(data_cards_dir: Path, name: str) -> Path:
     """``data_cards/<name>.md``: the card of a release name's latest published version."""
     return Path(data_cards_dir) / f"{name}.md"
+
+
+def object_row_groups(record: dict) -> list[int]:
+    """Row groups of an objects.parquet record's grasps, in split order (train, val, test).
+
+    Reading them all with ``ParquetFile.read_row_groups`` gives the object's grasps.
+    """
+    groups = (record.get(column) for column in ROW_GROUP_COLUMNS.values())
+    return [int(group) for group in groups if group is not None]

@@ -25,6 +25,7 @@ from graspdata.config import (
 )
 from graspdata.hands import HandSpec, get_hand
 from graspdata.objects.table import read_records, table_path
+from graspdata.release import layout
 from graspdata.release.filter import FilterResult, ObjectDecision, filter_objects
 from graspdata.release.order import OrderError, experience_order
 from graspdata.release.split import SplitSettings, expected_counts
@@ -132,7 +133,7 @@ def decision_row(
         "n_val": sizes[1],
         "n_test": sizes[2],
         "grasps_file": None,
-        "grasps_row_group": None,
+        **dict.fromkeys(layout.ROW_GROUP_COLUMNS.values()),
     }
 
 

@@ -70,7 +70,7 @@ class ReleaseSummary:
 class _ObjectOutput:
     split_counts: tuple[int, int, int]
     grasps_file: str
-    grasps_row_group: int
+    row_groups: dict[str, int | None]  # split -> row group of grasps_file (None: empty)
 
 
 def _check_hand(table: pa.Table, plan: ReleasePlan, path: Path) -> None:
@@ -94,9 +94,9 @@ def _write_grasps(
             grasps = split_table(trials, object_id, plan.split)
             split = grasps.column("split")
             train, val, test = (int(pc.sum(pc.equal(split, s)).as_py() or 0) for s in layout.SPLITS)
-            relpath, group = writer.write_object(grasps)
+            relpath, groups = writer.write_object(grasps)
             stats.add_object(trials, grasps, (train, val, test))
-            outputs[object_id] = _ObjectOutput((train, val, test), relpath, group)
+            outputs[object_id] = _ObjectOutput((train, val, test), relpath, groups)
     finally:
         writer.close()
     return writer.parts, outputs
@@ -116,7 +116,7 @@ def _object_rows(plan: ReleasePlan, outputs: dict[str, _ObjectOutput]) -> list[d
                 "n_val": out.split_counts[1],
                 "n_test": out.split_counts[2],
                 "grasps_file": out.grasps_file,
-                "grasps_row_group": out.grasps_row_group,
+                **{layout.ROW_GROUP_COLUMNS[s]: out.row_groups[s] for s in layout.SPLITS},
             }
         )
     return kept + [dict(r) for r in plan.object_rows if not r["kept"]]

@@ -83,7 +83,7 @@ def find_in_release(release: Path, grasp_id: str) -> GraspSource:
     if not rows or rows[0].get("grasps_file") is None:
         raise KeyError(f"{release}: object {object_id!r} has no released grasps")
     part = pq.ParquetFile(release / rows[0]["grasps_file"])
-    grasps = part.read_row_group(int(rows[0]["grasps_row_group"]))
+    grasps = part.read_row_groups(layout.object_row_groups(rows[0]))
     match = grasps.filter(pc.equal(grasps.column("grasp_id"), grasp_id)).to_pylist()
     if not match:
         raise KeyError(f"{release}: no grasp {grasp_id!r}")

@@ -21,6 +21,7 @@ Every array is gathered with index operations; nothing loops over samples.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -30,15 +31,17 @@ import torch
 import zarr
 
 from graspdata.release import layout
-from graspdata.stream.columns import GraspArrays, read_grasp_arrays
+from graspdata.release.clouds import CLOUD_CHUNK_OBJECTS
+from graspdata.stream.columns import GraspArrays, read_split_row_groups
 from graspdata.stream.release import Experience, Release, ReleaseFormatError
 from graspdata.transforms import Augmentation
 
 CloudMode = Literal["per_batch", "per_sample"]
 CLOUD_MODES = ("per_batch", "per_sample")
 
-# Consecutive experiences whose clouds are read in one call (24 kB each at 2048 points).
-CLOUD_WINDOW = 32
+# Consecutive experiences whose clouds are read in one call (24 kB each at 2048 points):
+# one chunk of clouds.zarr.
+CLOUD_WINDOW = CLOUD_CHUNK_OBJECTS
 
 
 @dataclass(frozen=True)
@@ -80,20 +83,37 @@ class ExperienceReader:
 
     def load(self, experience: Experience) -> LoadedExperience:
         """Read the experience's samples; their count must equal ``objects.parquet``'s."""
-        arrays = read_grasp_arrays(
-            self._part(experience.grasps_file),
-            experience.grasps_row_group,
-            self.split,
-            self.only_successful,
-            len(self.release.joint_names),
-        )
-        expected = experience.num_grasps(self.split, self.only_successful)
-        if len(arrays) != expected:
-            raise ReleaseFormatError(
-                f"{self.release.root / experience.grasps_file}: {experience.object_id} has "
-                f"{len(arrays)} {self.split} samples, objects.parquet says {expected}"
+        return self.load_many([experience])[0]
+
+    def load_many(self, experiences: Sequence[Experience]) -> list[LoadedExperience]:
+        """``load`` of several experiences; those of one part file share one Parquet call."""
+        by_file: dict[str, list[int]] = {}
+        for position, experience in enumerate(experiences):
+            by_file.setdefault(experience.grasps_file, []).append(position)
+        arrays: dict[int, GraspArrays] = {}
+        for relpath, positions in by_file.items():
+            groups = [experiences[p].row_groups[self.split] for p in positions]
+            read = read_split_row_groups(
+                self._part(relpath),
+                groups,
+                self.split,
+                self.only_successful,
+                len(self.release.joint_names),
             )
-        return LoadedExperience(experience, arrays, self.cloud(experience.index))
+            arrays.update(zip(positions, read, strict=True))
+        loaded = []
+        for position, experience in enumerate(experiences):
+            expected = experience.num_grasps(self.split, self.only_successful)
+            if len(arrays[position]) != expected:
+                raise ReleaseFormatError(
+                    f"{self.release.root / experience.grasps_file}: {experience.object_id} has "
+                    f"{len(arrays[position])} {self.split} samples, objects.parquet says "
+                    f"{expected}"
+                )
+            loaded.append(
+                LoadedExperience(experience, arrays[position], self.cloud(experience.index))
+            )
+        return loaded
 
 
 def make_batch(

@@ -8,8 +8,12 @@ of one object have one length (``{object_id}-{candidate:06d}``), so they are rea
 view of the string data buffer as fixed-width bytes and widened to unicode once per
 experience, not once per batch.
 
-Rows are selected by ``split`` (and ``success``); a selection that is one contiguous
-range (the release sorts rows by split, so this is the normal case) stays a view.
+The release writes each (object, split) as its own row group, so a split is read
+without the others' bytes, and the row group's statistics (min = max = the split)
+prove the split without decoding its column. A row group they do not vouch for is
+read with its ``split`` column and filtered, so rows of another split are never
+streamed as this one. Rows are selected by ``success`` when asked; a selection that
+is one contiguous range (the normal case) stays a view.
 A row without a settled grasp (only released failures can have one) has NaN pose and θ.
 """
 
@@ -118,21 +122,46 @@ def ascii_strings(column: pa.ChunkedArray) -> np.ndarray:
     return np.array(array.to_pylist(), dtype="S")
 
 
-def _selected_rows(table: pa.Table, split: str, only_successful: bool) -> np.ndarray | slice:
-    mask = pc.equal(table.column("split"), split)
+def widen_ascii(values: np.ndarray) -> np.ndarray:
+    """Fixed-width ASCII bytes as numpy unicode of the same width (~10x ``astype(str)``).
+
+    A ``U`` character is the code point as a native uint32, so widening each byte is
+    the conversion; ``astype(str)`` decodes string by string instead.
+    """
+    width = values.dtype.itemsize
+    if values.dtype.kind != "S" or len(values) == 0:
+        return values.astype(str)
+    codes = np.ascontiguousarray(values).view(np.uint8).reshape(len(values), width)
+    if codes.max() > 127:  # not ASCII (a file from elsewhere): decode as UTF-8
+        return np.char.decode(values, "utf-8")
+    return codes.astype(np.uint32).view(np.dtype(f"U{width}")).reshape(len(values))
+
+
+def _selected_rows(table: pa.Table, split: str | None, only_successful: bool) -> np.ndarray | slice:
+    """Rows of ``split`` (None: every row is of the split) and, if asked, successful."""
+    mask = None if split is None else pc.equal(table.column("split"), split)
     if only_successful:
-        mask = pc.and_(mask, table.column("success"))
+        success = table.column("success")
+        mask = success if mask is None else pc.and_(mask, success)
+    if mask is None:
+        return slice(0, table.num_rows)
     rows = np.flatnonzero(mask.to_numpy(zero_copy_only=False))
     if len(rows) and rows[-1] - rows[0] + 1 == len(rows):
         return slice(int(rows[0]), int(rows[-1]) + 1)
     return rows
 
 
-def grasp_arrays(table: pa.Table, split: str, only_successful: bool, n_joints: int) -> GraspArrays:
-    """The samples of ``split`` in a row-group table of ``SAMPLE_COLUMNS``."""
+def grasp_arrays(
+    table: pa.Table, split: str | None, only_successful: bool, n_joints: int
+) -> GraspArrays:
+    """The samples of ``split`` in a row-group table of ``SAMPLE_COLUMNS``.
+
+    ``split`` None: the table holds only that split's rows (its ``split`` column may
+    then be absent).
+    """
     rows = _selected_rows(table, split, only_successful)
     return GraspArrays(
-        grasp_id=ascii_strings(table.column("grasp_id"))[rows].astype(str),
+        grasp_id=widen_ascii(ascii_strings(table.column("grasp_id"))[rows]),
         wrist_translation=fixed_width_floats(table.column("wrist_translation"), 3)[rows],
         wrist_quaternion_wxyz=fixed_width_floats(table.column("wrist_quaternion_wxyz"), 4)[rows],
         joint_angles=list_floats(table.column("joint_angles"), n_joints, "joint_angles")[rows],
@@ -140,9 +169,72 @@ def grasp_arrays(table: pa.Table, split: str, only_successful: bool, n_joints: i
     )
 
 
+def row_group_holds_only(parquet: pq.ParquetFile, row_group: int, column: str, value: str) -> bool:
+    """Whether the row group's statistics prove every ``column`` value equals ``value``.
+
+    False when they cannot tell (no statistics, nulls, or another value): then the
+    caller reads the column and selects rows itself.
+    """
+    group = parquet.metadata.row_group(row_group)
+    for index in range(group.num_columns):
+        chunk = group.column(index)
+        if chunk.path_in_schema != column:
+            continue
+        stats = chunk.statistics
+        if stats is None or not stats.has_min_max or stats.null_count:
+            return False
+        return bool(stats.min == value and stats.max == value)
+    return False
+
+
+def read_split_row_groups(
+    parquet: pq.ParquetFile,
+    row_groups: Sequence[int | None],
+    split: str,
+    only_successful: bool,
+    n_joints: int,
+) -> list[GraspArrays]:
+    """``read_grasp_arrays`` of several row groups of one file, in one Parquet call.
+
+    One call lets pyarrow decode the row groups' columns in parallel; each row group
+    must be vouched for by its statistics (else it is read on its own, filtered).
+    """
+    groups = [g for g in row_groups if g is not None]
+    if len(groups) < 2 or not all(row_group_holds_only(parquet, g, "split", split) for g in groups):
+        return [read_grasp_arrays(parquet, g, split, only_successful, n_joints) for g in row_groups]
+    columns = [c for c in SAMPLE_COLUMNS if c != "split"]
+    table = parquet.read_row_groups(groups, columns=columns)
+    sizes = {g: parquet.metadata.row_group(g).num_rows for g in groups}
+    out, offset = [], 0
+    for group in row_groups:
+        if group is None:
+            out.append(read_grasp_arrays(parquet, None, split, only_successful, n_joints))
+            continue
+        part = table.slice(offset, sizes[group])
+        out.append(grasp_arrays(part, None, only_successful, n_joints))
+        offset += sizes[group]
+    return out
+
+
 def read_grasp_arrays(
-    parquet: pq.ParquetFile, row_group: int, split: str, only_successful: bool, n_joints: int
+    parquet: pq.ParquetFile,
+    row_group: int | None,
+    split: str,
+    only_successful: bool,
+    n_joints: int,
+    use_threads: bool = True,
 ) -> GraspArrays:
-    """Read one object's row group and select the samples of ``split``."""
-    table = parquet.read_row_group(row_group, columns=list(SAMPLE_COLUMNS))
+    """Read the row group of one object's ``split`` (None: the split is empty).
+
+    When the row group's statistics prove it holds only ``split`` (the release writer's
+    files do), the ``split`` column is not decoded at all.
+    """
+    if row_group is None:
+        table = parquet.schema_arrow.empty_table().select(list(SAMPLE_COLUMNS))
+        return grasp_arrays(table, split, only_successful, n_joints)
+    if row_group_holds_only(parquet, row_group, "split", split):
+        columns = [c for c in SAMPLE_COLUMNS if c != "split"]
+        table = parquet.read_row_group(row_group, columns=columns, use_threads=use_threads)
+        return grasp_arrays(table, None, only_successful, n_joints)
+    table = parquet.read_row_group(row_group, columns=list(SAMPLE_COLUMNS), use_threads=use_threads)
     return grasp_arrays(table, split, only_successful, n_joints)

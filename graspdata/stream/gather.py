@@ -1,10 +1,13 @@
 """Gather a block's rows from loaded experiences: ordered (with read-ahead) or IID.
 
 ``OrderedGather`` walks one worker's blocks, whose positions only move forward, so it
-holds the experience being gathered and reads the next one this worker needs in a
-background thread: Parquet decoding and Zarr reads release the GIL, so the next
-object's read overlaps gathering and training on the current one. At most two
-experiences are in memory per worker, whatever the release size.
+holds the experiences being gathered and reads the next ones this worker needs in a
+background thread, a group of consecutive experiences per Parquet call, ``READ_AHEAD``
+groups ahead: Parquet decoding and Zarr reads release the GIL, so those reads overlap
+gathering and training on the current one. The thread also puts each experience's
+samples in epoch order. At most ``1 + READ_AHEAD`` groups (each at most
+``GROUP_EXPERIENCES`` experiences and ``GROUP_ROWS`` samples) are in memory per
+worker, whatever the release size.
 
 ``IIDGather`` (the IID view) needs any row at any time and holds every selected
 experience.
@@ -14,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 
@@ -24,6 +28,13 @@ from graspdata.stream.release import Experience
 
 Gathered = tuple[GraspArrays, np.ndarray, dict[int, np.ndarray]]
 
+# Reads queued ahead of the experience being gathered; each read is a group of up to
+# GROUP_EXPERIENCES consecutive experiences and GROUP_ROWS samples (one Parquet call,
+# which pyarrow decodes in parallel: ~25 % faster than a call per experience here).
+READ_AHEAD = 2
+GROUP_EXPERIENCES = 8
+GROUP_ROWS = 65_536
+
 
 class OrderedGather:
     """Rows of a block, experience by experience, with one experience of read-ahead."""
@@ -32,43 +43,83 @@ class OrderedGather:
         self,
         reader: ExperienceReader,
         experiences: Sequence[Experience],
+        order: EpochOrder,
         slots_needed: Sequence[int],
     ) -> None:
         self.reader = reader
         self.experiences = experiences
+        self.order = order
         self.slots_needed = list(slots_needed)
         self._executor = ThreadPoolExecutor(1, thread_name_prefix="graspdata-read-ahead")
-        self._pending: dict[int, Future[LoadedExperience]] = {}
+        self._pending: dict[int, tuple[Future[list[LoadedExperience]], int]] = {}
+        self._groups_in_flight: list[Future[list[LoadedExperience]]] = []
         self._next_need = 0
         self._current: LoadedExperience | None = None
         self._current_slot = -1
         self._read_ahead()
 
-    def _read_ahead(self) -> None:
-        if self._next_need < len(self.slots_needed):
+    def _next_group(self) -> list[int]:
+        """The next slots to read together: consecutive needs, up to the group limits."""
+        group: list[int] = []
+        rows = 0
+        while self._next_need < len(self.slots_needed) and len(group) < GROUP_EXPERIENCES:
             slot = self.slots_needed[self._next_need]
-            self._pending[slot] = self._executor.submit(self.reader.load, self.experiences[slot])
+            size = self.experiences[slot].num_grasps(self.reader.split, self.reader.only_successful)
+            if group and rows + size > GROUP_ROWS:
+                break
+            group.append(slot)
+            rows += size
             self._next_need += 1
+        return group
+
+    def _read_ahead(self) -> None:
+        self._groups_in_flight = [f for f in self._groups_in_flight if not f.done()]
+        while len(self._groups_in_flight) < READ_AHEAD:
+            group = self._next_group()
+            if not group:
+                return
+            future = self._executor.submit(self._read, group)
+            self._groups_in_flight.append(future)
+            for position, slot in enumerate(group):
+                self._pending[slot] = (future, position)
+
+    def _read(self, slots: list[int]) -> list[LoadedExperience]:
+        """Read experiences ``slots`` and put each one's samples in epoch order.
+
+        Runs in the read-ahead thread. Batches are then contiguous stretches: views, not
+        per-batch gathers.
+        """
+        loaded = self.reader.load_many([self.experiences[slot] for slot in slots])
+        out = []
+        for slot, experience in zip(slots, loaded, strict=True):
+            permutation = self.order.permutation(slot)
+            if permutation is not None:
+                experience = replace(experience, arrays=experience.arrays.take(permutation))
+            out.append(experience)
+        return out
 
     def _load(self, slot: int) -> LoadedExperience:
         if slot != self._current_slot:
             self._current = None  # done with it: positions only move forward
-            future = self._pending.pop(slot, None)
-            if future is None:
+            pending = self._pending.pop(slot, None)
+            if pending is None:
                 raise RuntimeError(f"experience slot {slot} was not among the slots needed")
-            self._current, self._current_slot = future.result(), slot
+            future, position = pending
+            self._current, self._current_slot = future.result()[position], slot
             self._read_ahead()
         assert self._current is not None
         return self._current
 
     def __call__(self, order: EpochOrder, ranges: list[tuple[int, int]]) -> Gathered:
+        if order is not self.order:
+            raise ValueError("an OrderedGather serves the epoch order it was made for")
         parts, experience, clouds = [], [], {}
         for start, stop in ranges:
             for segment in order.segments(start, stop):
                 loaded = self._load(segment.slot)
                 index = loaded.experience.index
                 clouds[index] = loaded.points
-                parts.append(loaded.arrays.take(segment.rows))
+                parts.append(loaded.arrays.take(segment.positions))
                 experience.append(np.full(len(segment.rows), index, dtype=np.int64))
         return GraspArrays.concatenate(parts), np.concatenate(experience), clouds
 

@@ -102,10 +102,15 @@ class Partition:
 
 @dataclass(frozen=True)
 class Segment:
-    """Positions of one experience inside a range: ``rows`` index its selected samples."""
+    """Positions of one experience inside a range: ``rows`` index its selected samples.
+
+    ``positions`` is the same stretch as positions in the experience's epoch order, so
+    ``experience_samples[order.permutation(slot)][positions]`` is ``experience_samples[rows]``.
+    """
 
     slot: int  # position of the experience in the selection (0 = first selected)
     rows: np.ndarray
+    positions: slice
 
 
 class EpochOrder:
@@ -139,6 +144,16 @@ class EpochOrder:
             index = int(self.experience_indices[slot])
             self._cached = (slot, experience_permutation(self.seed, self.epoch, index, size))
         return self._cached[1]
+
+    def permutation(self, slot: int) -> np.ndarray | None:
+        """The epoch order of experience ``slot``'s samples; None when not shuffled.
+
+        Computed afresh (no cache), so a read-ahead thread may call it.
+        """
+        if not self.shuffle:
+            return None
+        size, index = int(self.counts[slot]), int(self.experience_indices[slot])
+        return experience_permutation(self.seed, self.epoch, index, size)
 
     def iid_positions(self, start: int, stop: int) -> np.ndarray:
         """IID view: the concatenated-sample indices at positions ``[start, stop)``."""
@@ -176,7 +191,7 @@ class EpochOrder:
                     if self.shuffle
                     else np.arange(within.start, within.stop)
                 )
-                segments.append(Segment(slot, rows))
+                segments.append(Segment(slot, rows, within))
             start = end
             slot += 1
         return segments

@@ -52,7 +52,7 @@ class Experience:
     index: int
     object_id: str
     grasps_file: str
-    grasps_row_group: int
+    row_groups: dict[str, int | None]  # split -> row group of grasps_file (None: no rows)
     split_sizes: dict[str, int] = field(compare=False)
 
     @functools.cached_property
@@ -78,11 +78,20 @@ class Experience:
             return self.split_sizes[split]
         return self.release.successful_counts()[self.index][layout.SPLITS.index(split)]
 
-    def read_grasps(self, columns: Sequence[str] | None = None) -> pa.Table:
-        """The object's row group (all splits) as an Arrow table."""
-        return self.release.parquet_file(self.grasps_file).read_row_group(
-            self.grasps_row_group, columns=list(columns) if columns is not None else None
-        )
+    def read_grasps(
+        self, columns: Sequence[str] | None = None, split: str | None = None
+    ) -> pa.Table:
+        """The object's grasps (all splits, or one ``split``) as an Arrow table."""
+        if split is None:
+            groups = [g for g in self.row_groups.values() if g is not None]
+        else:
+            _check_split(split)
+            groups = [] if self.row_groups[split] is None else [self.row_groups[split]]
+        part = self.release.parquet_file(self.grasps_file)
+        wanted = list(columns) if columns is not None else None
+        if not groups:  # an empty split: no row group, but the schema still holds
+            return part.schema_arrow.empty_table().select(wanted or part.schema_arrow.names)
+        return part.read_row_groups(groups, columns=wanted)
 
     def dataset(self, split: str, only_successful: bool = True) -> ExperienceDataset:
         """A map-style ``torch.utils.data.Dataset`` of this experience's grasps of ``split``."""
@@ -135,7 +144,7 @@ class Release:
                 index=row["experience_index"],
                 object_id=row["object_id"],
                 grasps_file=row["grasps_file"],
-                grasps_row_group=row["grasps_row_group"],
+                row_groups={s: row[layout.ROW_GROUP_COLUMNS[s]] for s in layout.SPLITS},
                 split_sizes={s: int(row[f"n_{s}"]) for s in layout.SPLITS},
             )
             for row in kept
@@ -225,8 +234,8 @@ def _check_read_files(root: Path, manifest: dict[str, Any], verify_hashes: bool)
 def _check_objects(root: Path, manifest: dict[str, Any], objects: pa.Table) -> None:
     path = root / manifest["layout"]["objects"]
     order = manifest["experience_order"]
-    needed = ["object_id", "experience_index", "grasps_file", "grasps_row_group"]
-    needed += [f"n_{s}" for s in layout.SPLITS]
+    needed = ["object_id", "experience_index", "grasps_file"]
+    needed += [f"n_{s}" for s in layout.SPLITS] + list(layout.ROW_GROUP_COLUMNS.values())
     missing = [c for c in needed if c not in objects.column_names]
     if missing:
         raise ReleaseFormatError(f"{path}: missing columns {missing}")
@@ -246,8 +255,12 @@ def _check_objects(root: Path, manifest: dict[str, Any], objects: pa.Table) -> N
             raise ReleaseFormatError(
                 f"{where}: grasps_file {row['grasps_file']!r} is not a manifest grasp part"
             )
-        if row["grasps_row_group"] is None or any(row[f"n_{s}"] is None for s in layout.SPLITS):
-            raise ReleaseFormatError(f"{where}: kept object without row group or split sizes")
+        for split in layout.SPLITS:
+            size, group = row[f"n_{split}"], row[layout.ROW_GROUP_COLUMNS[split]]
+            if size is None or (group is None) != (size == 0):
+                raise ReleaseFormatError(
+                    f"{where}: {split} has {size} grasps but row group {group}"
+                )
 
 
 def open_release(path: str | Path, verify_hashes: bool = False) -> Release:

@@ -262,7 +262,7 @@ class ExperienceStream(IterableDataset):
         if self.iid:
             gather: IIDGather | OrderedGather = IIDGather(reader, self.experiences, self.counts)
         else:
-            gather = OrderedGather(reader, self.experiences, order.slots_needed(chunks))
+            gather = OrderedGather(reader, self.experiences, order, order.slots_needed(chunks))
         object_ids = {e.index: e.object_id for e in self.experiences}
         try:
             for ranges in chunks:

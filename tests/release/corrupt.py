@@ -26,6 +26,14 @@ def save_manifest(root: Path, manifest: dict, refresh_files: bool = True) -> Non
     (root / "manifest.json").write_bytes(manifest_bytes(manifest))
 
 
+def object_row_group(root: Path, object_id: str, split: str = "train") -> int:
+    """The row group of ``PART`` holding ``object_id``'s ``split`` grasps."""
+    objects = pq.read_table(root / "objects.parquet").to_pylist()
+    record = next(r for r in objects if r["object_id"] == object_id)
+    assert record["grasps_file"] == PART
+    return int(record[f"grasps_row_group_{split}"])
+
+
 def rewrite_row_group(
     root: Path, group: int, change: Callable[[pa.Table], pa.Table], part: str = PART
 ) -> None:

@@ -12,6 +12,7 @@ from graspdata.checks import CHECKS, check_release
 from tests.release.corrupt import (
     PART,
     load_manifest,
+    object_row_group,
     replace_column,
     rewrite_row_group,
     save_manifest,
@@ -118,8 +119,9 @@ def test_values_that_break_the_hand_and_the_maths_are_named(release_copy):
         table = replace_column(table, "wrist_quaternion_wxyz", quaternions)
         return replace_column(table, "penetration_depth_m", depth)
 
-    ids = pq.ParquetFile(release_copy / PART).read_row_group(1).column("grasp_id").to_pylist()
-    rewrite_row_group(release_copy, 1, damage)
+    group = object_row_group(release_copy, "mesh_boxes_small_box")
+    ids = pq.ParquetFile(release_copy / PART).read_row_group(group).column("grasp_id").to_pylist()
+    rewrite_row_group(release_copy, group, damage)
     report = check_release(release_copy)
     assert report.problems_of("joint-couplings")[0].grasp_id == ids[0]
     assert "thumb_j3 != 1 × thumb_j2" in str(report.problems_of("joint-couplings")[0])

@@ -90,7 +90,7 @@ def test_clouds_open_with_plain_zarr(release, workdir):
     group = zarr.open_group(release / "clouds.zarr", mode="r")
     points, normals = group["points"], group["normals"]
     assert points.shape == normals.shape == (3, 128, 3)
-    assert points.chunks == (1, 128, 3) and points.dtype == np.float32
+    assert points.chunks == (3, 128, 3) and points.dtype == np.float32  # up to 32 per chunk
     assert list(group["object_row"][:]) == [0, 1, 2]
     assert group.attrs["object_ids"] == KEPT
     with np.load(workdir / "objects" / KEPT[1] / "cloud.npz") as cloud:
@@ -98,18 +98,24 @@ def test_clouds_open_with_plain_zarr(release, workdir):
         np.testing.assert_array_equal(normals[1], cloud["normals"])
 
 
-def test_row_groups_follow_objects_in_experience_order(release):
+def test_each_object_and_split_is_one_row_group_in_experience_order(release):
     objects = pq.read_table(release / "objects.parquet").to_pylist()
     file = pq.ParquetFile(release / "grasps" / "part-00000.parquet")
-    assert file.metadata.num_row_groups == 3
-    for group, record in enumerate(objects[:3]):
-        table = file.read_row_group(group)
-        assert set(table.column("object_id").to_pylist()) == {record["object_id"]}
-        assert (record["grasps_file"], record["grasps_row_group"]) == (
-            "grasps/part-00000.parquet",
-            group,
-        )
-        assert table.num_rows == record["n_train"] + record["n_val"] + record["n_test"]
+    expected = []
+    for record in objects[:3]:
+        for split in ("train", "val", "test"):
+            if record[f"n_{split}"]:
+                expected.append((record["object_id"], split, record[f"n_{split}"]))
+                assert record["grasps_file"] == "grasps/part-00000.parquet"
+                assert record[f"grasps_row_group_{split}"] == len(expected) - 1
+            else:
+                assert record[f"grasps_row_group_{split}"] is None
+    assert file.metadata.num_row_groups == len(expected)
+    for group, (object_id, split, rows) in enumerate(expected):
+        table = file.read_row_group(group, columns=["object_id", "split"])
+        assert set(table.column("object_id").to_pylist()) == {object_id}
+        assert set(table.column("split").to_pylist()) == {split}
+        assert table.num_rows == rows
 
 
 def test_float_columns_are_byte_stream_split_zstd_without_dictionary(release):

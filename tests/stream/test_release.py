@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from torch.utils.data import DataLoader
@@ -95,9 +96,27 @@ def test_a_grasps_file_that_is_not_a_manifest_part_is_refused(copy):
         open_release(copy)
 
 
-def test_a_newer_major_format_is_refused(copy):
-    _edit_manifest(copy, lambda m: m.update(format_version="2.0.0"))
-    with pytest.raises(ReleaseFormatError, match="format_version 2.0.0"):
+@pytest.mark.parametrize("version", ["1.0.0", "3.0.0"])
+def test_another_major_format_is_refused(copy, version):
+    _edit_manifest(copy, lambda m: m.update(format_version=version))
+    with pytest.raises(ReleaseFormatError, match=f"format_version {version} cannot be read"):
+        open_release(copy)
+
+
+def test_a_row_group_for_an_empty_split_is_refused(copy):
+    table = pq.read_table(copy / "objects.parquet")
+    groups = table.column("grasps_row_group_val").to_pylist()
+    sizes = table.column("n_val").to_pylist()
+    sizes[0] = 0
+    table = table.set_column(
+        table.column_names.index("n_val"), "n_val", pa.array(sizes, pa.int32())
+    )
+    pq.write_table(table, copy / "objects.parquet")
+    size, digest = (copy / "objects.parquet").stat().st_size, sha256_file(copy / "objects.parquet")
+    _edit_manifest(
+        copy, lambda m: m["files"].update({"objects.parquet": {"bytes": size, "sha256": digest}})
+    )
+    with pytest.raises(ReleaseFormatError, match=f"val has 0 grasps but row group {groups[0]}"):
         open_release(copy)
 
 
