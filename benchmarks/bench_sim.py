@@ -12,18 +12,26 @@ rate is per core.
 
 Per object, ``--repeats`` times, two timings alternate (so machine load affects both):
 
-- *trials*: every candidate through ``run_trial`` plus ``grasp_penetration``, one
-  reused ``MjData``; MuJoCo steps summed from the results. Outcomes must be identical
+- *trials*: every candidate through ``run_trial``, then ``grasp_penetration`` of every
+  settled grasp (the simulate stage's order), one reused ``MjData``; MuJoCo steps
+  summed from the results. Outcomes must be identical
   in every repeat (the benchmark stops otherwise).
-- *bound*: the bare ``mj_step`` rate of the same compiled model on held, settled
-  grasps of that object: the states at the end of up to ``--held-grasps`` successful
-  trials (object held, gravity on, wrist still, fingers squeezing), saved with
-  ``mj_getState`` and restored before each timed ``mj_step(model, data, nstep)`` call.
-  After each timed loop the grasp must still hold (hand-object contacts present, the
-  object within the trial's drop thresholds of its pose in the hand before the loop);
-  a grasp that slipped is left out, since an object that fell away steps much faster
-  (the prototype's pitfall 8). The bound is all held steps over their time. An object
-  without a successful trial has no bound.
+- *bound*: the bare ``mj_step`` rate of the same compiled model doing the same
+  physics: every trial of the object replayed with no harness at all. An untimed
+  recording pass captures each trial's full physics state and warm start at its first
+  step and, per step, the inputs the trial set (actuator targets, wrist mocap pose,
+  the closing phase's weight relief, the object's hold damping); the timed replay
+  restores the state and steps those inputs with ``mujoco.rollout`` (``mj_step`` in a
+  C loop, one call per stretch of constant damping). Every replay must end in the
+  trial's final state bit for bit (the benchmark stops otherwise), so the bound did
+  exactly the trials' physics, step for step. Bound = replayed steps / replay time.
+- *held bound* (kept for comparison with the first measurements): the bare
+  ``mj_step`` rate on held, settled grasps of that object: the states at the end of up
+  to ``--held-grasps`` successful trials (object held, gravity on, wrist still,
+  fingers squeezing), restored before each timed ``mj_step(model, data, nstep)``
+  call. After each loop the grasp must still hold, else that grasp is left out. A held
+  grasp warm-starts Newton in 1-2 iterations where closing fingers need 4-8, so it is
+  a cheaper state than the trials' own and no bound of their work.
 
 A last, untimed *diagnostic* pass counts the CPU time spent inside ``mj_step``
 (``timing_mj_step``): ``phys sps`` is the trials' own step rate in MuJoCo and
@@ -33,13 +41,13 @@ sweep, checks, controls, penetration).
 Times are this process's CPU time (``time.process_time``): on a machine shared with
 other jobs, wall time also counts the time the process waits for a core, which a
 per-core figure should not; wall-clock trials/s is reported beside it. Figures are
-medians over repeats. ``steps/s`` (achieved) = trial steps / trial time, everything
-included; ``ratio`` = achieved / bound. Overall figures pool the objects: trials/s =
-all trials / all time; the overall bound is the rate at which the bare loop would have
-run the same steps, object by object (sum of steps / sum of steps_o / bound_o), over
-the objects that have one. Per-object setup (compiling the scene, preparing the
-penetration mesh) is reported apart: it is paid once per object, not per trial. Ends
-with one JSON line.
+medians over repeats; trials and replay alternate in each repeat (so machine load
+affects both). ``steps/s`` (achieved) = trial steps / trial time, everything included
+(sweep, checks, controls, penetration); ``ratio`` = achieved / bound = replay time /
+trial time; ``sim ratio`` leaves the penetration metrics out of the trial time.
+Overall figures pool the objects (all steps over all time). Per-object setup
+(compiling the scene, preparing the penetration mesh) is reported apart: it is paid
+once per object, not per trial. Ends with one JSON line.
 """
 
 from __future__ import annotations
@@ -52,10 +60,12 @@ import time
 from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 import trimesh
 
@@ -111,7 +121,8 @@ class ObjectFigures:
     physics_s: float
     diagnostic_s: float
     steps: int
-    bound_steps_per_s: float | None
+    replay_s: float
+    held_bound_steps_per_s: float | None
     n_held_grasps: int
     success_rate: float
     failures: dict[str, int]
@@ -139,10 +150,24 @@ class ObjectFigures:
         return self.physics_s / self.diagnostic_s
 
     @property
-    def bound_ratio(self) -> float | None:
-        if self.bound_steps_per_s is None:
-            return None
+    def bound_steps_per_s(self) -> float:
+        """Bare ``mj_step`` rate of the trials' own physics (the replay)."""
+        return self.steps / self.replay_s
+
+    @property
+    def bound_ratio(self) -> float:
         return self.achieved_steps_per_s / self.bound_steps_per_s
+
+    @property
+    def simulation_bound_ratio(self) -> float:
+        """``bound_ratio`` without the penetration metrics in the trial time."""
+        return self.replay_s / (self.trial_s - self.penetration_s)
+
+    @property
+    def held_bound_ratio(self) -> float | None:
+        if self.held_bound_steps_per_s is None:
+            return None
+        return self.achieved_steps_per_s / self.held_bound_steps_per_s
 
 
 def trial_input(candidate: GraspCandidate) -> TrialInput:
@@ -182,15 +207,17 @@ def build_workloads(
 def run_object(
     scene: Scene, target: PenetrationTarget, inputs: list[TrialInput], data: mujoco.MjData
 ) -> ObjectRun:
-    """Every trial of one object, then the penetration of its settled grasp, timed."""
+    """Every trial of one object, then the penetration of each settled grasp, timed.
+
+    The order is the simulate stage's (``graspdata.sim.chunks``): a chunk's trials, then
+    its penetrations.
+    """
     scratch = mujoco.MjData(scene.model)
-    results = []
-    penetration_s = 0.0
     start, wall_start = time.process_time(), time.perf_counter()
-    for candidate in inputs:
-        result = run_trial(scene, candidate, data)
+    results = [run_trial(scene, candidate, data) for candidate in inputs]
+    penetration_start = time.process_time()
+    for result in results:
         if result.settled_wrist_pos_m is not None:
-            penetration_start = time.process_time()
             grasp_penetration(
                 scene,
                 target,
@@ -199,10 +226,9 @@ def run_object(
                 result.settled_theta_rad,
                 scratch,
             )
-            penetration_s += time.process_time() - penetration_start
-        results.append(result)
+    end = time.process_time()
     wall_s = time.perf_counter() - wall_start
-    return ObjectRun(time.process_time() - start, wall_s, penetration_s, results)
+    return ObjectRun(end - start, wall_s, end - penetration_start, results)
 
 
 def hand_object_contacts(scene: Scene, data: mujoco.MjData) -> int:
@@ -276,10 +302,14 @@ def bare_step_seconds(scene: Scene, state: np.ndarray, n_steps: int) -> float | 
 
 
 class _TimedMujoco:
-    """Stands in for ``mujoco`` inside ``graspdata.sim.trial``: times every ``mj_step``."""
+    """Stands in for ``mujoco`` inside ``graspdata.sim.trial``: times every physics step.
+
+    Both ``mj_step`` and the trial's open-loop ``mujoco.rollout.rollout`` calls count.
+    """
 
     def __init__(self) -> None:
         self.seconds = 0.0
+        self.rollout = SimpleNamespace(rollout=self._rollout)  # mujoco.rollout.rollout
 
     def __getattr__(self, name: str) -> object:
         return getattr(mujoco, name)
@@ -288,6 +318,12 @@ class _TimedMujoco:
         start = time.process_time()
         mujoco.mj_step(model, data, nstep)
         self.seconds += time.process_time() - start
+
+    def _rollout(self, *args, **options):  # type: ignore[no-untyped-def]
+        start = time.process_time()
+        result = mujoco.rollout.rollout(*args, **options)
+        self.seconds += time.process_time() - start
+        return result
 
 
 @contextmanager
@@ -306,6 +342,120 @@ def timing_mj_step() -> Iterator[_TimedMujoco]:
         trial_module.mujoco = original
 
 
+# The per-step inputs a trial sets besides the state (the same spec its open-loop calls use).
+REPLAY_CONTROL = trial_module._ROLLOUT_CONTROL
+FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+@dataclass
+class TrialRecording:
+    """What replays one trial's physics: start state, warm start, per-step inputs, end state.
+
+    ``segments`` are (object dof damping, (n, control) inputs) stretches of constant
+    damping: the trial changes the model's damping when it releases the object's hold.
+    """
+
+    initial_state: np.ndarray | None = None
+    initial_warmstart: np.ndarray | None = None
+    segments: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    final_state: np.ndarray | None = None
+
+    @property
+    def steps(self) -> int:
+        return sum(len(controls) for _, controls in self.segments)
+
+
+def _state(model: mujoco.MjModel, data: mujoco.MjData, spec: int) -> np.ndarray:
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    return state
+
+
+class _RecordingMujoco:
+    """Stands in for ``mujoco`` inside ``graspdata.sim.trial``: records every physics step."""
+
+    def __init__(self) -> None:
+        self.recording = TrialRecording()
+        self.rollout = SimpleNamespace(rollout=self._rollout)  # mujoco.rollout.rollout
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(mujoco, name)
+
+    def _add(self, model: mujoco.MjModel, data: mujoco.MjData, controls: np.ndarray) -> None:
+        recording = self.recording
+        if recording.initial_state is None:
+            recording.initial_state = _state(model, data, FULL_STATE)
+            recording.initial_warmstart = data.qacc_warmstart.copy()
+        damping = model.dof_damping.copy()
+        if recording.segments and np.array_equal(recording.segments[-1][0], damping):
+            previous = recording.segments[-1][1]
+            recording.segments[-1] = (damping, np.concatenate([previous, controls]))
+        else:
+            recording.segments.append((damping, controls))
+
+    def mj_step(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1) -> None:
+        inputs = _state(model, data, REPLAY_CONTROL)
+        self._add(model, data, np.repeat(inputs[None], nstep, axis=0))
+        mujoco.mj_step(model, data, nstep)
+
+    def _rollout(self, model, data, initial_state, control, **options):  # type: ignore[no-untyped-def]
+        if options.get("control_spec") != REPLAY_CONTROL:
+            raise RuntimeError("the trial's open-loop call uses another control spec")
+        self._add(model, data, np.array(control[0]))
+        return mujoco.rollout.rollout(model, data, initial_state, control, **options)
+
+
+def record_trials(scene: Scene, inputs: list[TrialInput]) -> list[TrialRecording]:
+    """Run every trial once, untimed, recording what its physics did."""
+    recorder = _RecordingMujoco()
+    data = mujoco.MjData(scene.model)
+    original = trial_module.mujoco
+    trial_module.mujoco = recorder
+    recordings = []
+    try:
+        for candidate in inputs:
+            recorder.recording = TrialRecording()
+            run_trial(scene, candidate, data)
+            recorder.recording.final_state = _state(scene.model, data, FULL_STATE)
+            recordings.append(recorder.recording)
+    finally:
+        trial_module.mujoco = original
+    return recordings
+
+
+def replay_seconds(scene: Scene, recordings: list[TrialRecording], object_id: str) -> float:
+    """CPU time of replaying every recorded trial with bare ``mj_step`` in ``rollout``.
+
+    Each replay must end bit for bit in its trial's final state.
+    """
+    model, data = scene.model, mujoco.MjData(scene.model)
+    damping = model.dof_damping.copy()
+    seconds = 0.0
+    try:
+        for index, recording in enumerate(recordings):
+            if recording.initial_state is None:
+                continue  # rejected before any physics
+            state, warmstart = recording.initial_state, recording.initial_warmstart
+            for segment_damping, controls in recording.segments:
+                model.dof_damping[:] = segment_damping
+                start = time.process_time()
+                states, _ = mujoco.rollout.rollout(
+                    model,
+                    data,
+                    state[None],
+                    controls[None],
+                    control_spec=REPLAY_CONTROL,
+                    initial_warmstart=warmstart[None],
+                )
+                seconds += time.process_time() - start
+                state, warmstart = states[0, -1], data.qacc_warmstart.copy()
+            if not np.array_equal(state, recording.final_state):
+                raise RuntimeError(f"{object_id}: trial {index} replays to another state")
+    finally:
+        model.dof_damping[:] = damping
+    return seconds
+
+
 def measure_object(
     hand: HandSpec, workload: Workload, params: SimParams, sizes: dict[str, int]
 ) -> ObjectFigures:
@@ -317,20 +467,26 @@ def measure_object(
     )
     data = mujoco.MjData(scene.model)
     setup_s = time.perf_counter() - setup_start
-    runs, bound_rates, n_held = [], [], 0
+    recordings = record_trials(scene, workload.inputs)
+    if sum(r.steps for r in recordings) == 0:
+        raise RuntimeError(f"{workload.object_id}: no trial reached the physics")
+    runs, replays, held_rates, n_held = [], [], [], 0
     states: list[np.ndarray] = []
     for repeat in range(sizes["repeats"]):
         run = run_object(scene, target, workload.inputs, data)
         if runs and run.results != runs[0].results:
             raise RuntimeError(f"{workload.object_id}: outcomes differ between repeats")
         runs.append(run)
+        replays.append(replay_seconds(scene, recordings, workload.object_id))
         if repeat == 0:
+            if run.steps != sum(r.steps for r in recordings):
+                raise RuntimeError(f"{workload.object_id}: recorded steps differ from the trials'")
             states = held_states(scene, workload, run.results, sizes["held_grasps"])
         timings = [bare_step_seconds(scene, s, sizes["bound_steps"]) for s in states]
         held = [t for t in timings if t is not None]
         n_held = len(held)
         if held:
-            bound_rates.append(len(held) * sizes["bound_steps"] / sum(held))
+            held_rates.append(len(held) * sizes["bound_steps"] / sum(held))
     with timing_mj_step() as timed:
         diagnostic = run_object(scene, target, workload.inputs, data)
     results = runs[0].results
@@ -344,7 +500,8 @@ def measure_object(
         physics_s=timed.seconds,
         diagnostic_s=diagnostic.seconds,
         steps=runs[0].steps,
-        bound_steps_per_s=statistics.median(bound_rates) if bound_rates else None,
+        replay_s=statistics.median(replays),
+        held_bound_steps_per_s=statistics.median(held_rates) if held_rates else None,
         n_held_grasps=n_held,
         success_rate=float(np.mean([r.success for r in results])),
         failures=dict(Counter(str(r.failure_reason or "success") for r in results)),
@@ -352,25 +509,28 @@ def measure_object(
 
 
 def overall(figures: list[ObjectFigures]) -> dict[str, float | None]:
-    """Pooled figures: all trials over all time; the bound over the objects that have one."""
+    """Pooled figures: all trials and steps over all time; the held bound where measured."""
     n_trials = sum(f.n_trials for f in figures)
     seconds = sum(f.trial_s for f in figures)
     steps = sum(f.steps for f in figures)
-    bounded = [f for f in figures if f.bound_steps_per_s is not None]
-    bound_seconds = sum(f.steps / f.bound_steps_per_s for f in bounded)  # type: ignore[operator]
-    bound_steps = sum(f.steps for f in bounded)
-    bounded_seconds = sum(f.trial_s for f in bounded)
+    replay_s = sum(f.replay_s for f in figures)
+    penetration_s = sum(f.penetration_s for f in figures)
+    held = [f for f in figures if f.held_bound_steps_per_s is not None]
+    held_seconds = sum(f.steps / f.held_bound_steps_per_s for f in held)  # type: ignore[operator]
     physics_s = sum(f.physics_s for f in figures)
     return {
         "trials_per_s_per_core": n_trials / seconds,
         "steps_per_trial": steps / n_trials,
         "achieved_steps_per_s": steps / seconds,
-        "bound_steps_per_s": bound_steps / bound_seconds if bounded else None,
-        "bound_ratio": bound_seconds / bounded_seconds if bounded else None,
+        "bound_steps_per_s": steps / replay_s,
+        "bound_ratio": replay_s / seconds,
+        "simulation_bound_ratio": replay_s / (seconds - penetration_s),
         "success_rate": sum(f.success_rate * f.n_trials for f in figures) / n_trials,
+        "held_bound_steps_per_s": sum(f.steps for f in held) / held_seconds if held else None,
+        "held_bound_ratio": held_seconds / sum(f.trial_s for f in held) if held else None,
         "physics_steps_per_s": steps / physics_s if physics_s > 0 else None,
         "physics_share": physics_s / sum(f.diagnostic_s for f in figures),
-        "penetration_ms_per_trial": 1e3 * sum(f.penetration_s for f in figures) / n_trials,
+        "penetration_ms_per_trial": 1e3 * penetration_s / n_trials,
         "wall_trials_per_s": n_trials / sum(f.wall_trial_s for f in figures),
         "setup_s_per_object": statistics.median(f.setup_s for f in figures),
     }
@@ -382,7 +542,7 @@ def _number(value: float | None, width: int, digits: int) -> str:
 
 COLUMNS = (
     "trials", "trials/s", "wall tr/s", "steps/tr", "steps/s", "phys sps", "bound", "ratio",
-    "phys %", "pen ms", "success",
+    "sim ratio", "held", "held rat", "phys %", "pen ms", "success",
 )  # fmt: skip
 
 
@@ -392,12 +552,13 @@ def _row(name: str, values: list[float | None], digits: list[int]) -> str:
 
 
 def print_table(figures: list[ObjectFigures], summary: dict[str, float | None]) -> None:
-    digits = [0, 1, 1, 0, 0, 0, 0, 2, 0, 2, 2]
+    digits = [0, 1, 1, 0, 0, 0, 0, 2, 2, 0, 2, 0, 2, 2]
     print(f"{'object':30} " + " ".join(f"{c:>9}" for c in COLUMNS))
     for f in figures:
         values = [
             f.n_trials, f.trials_per_s, f.wall_trials_per_s, f.steps / f.n_trials,
             f.achieved_steps_per_s, f.physics_steps_per_s, f.bound_steps_per_s, f.bound_ratio,
+            f.simulation_bound_ratio, f.held_bound_steps_per_s, f.held_bound_ratio,
             100 * f.physics_share, 1e3 * f.penetration_s / f.n_trials, f.success_rate,
         ]  # fmt: skip
         print(_row(f.object_id, values, digits))
@@ -405,14 +566,15 @@ def print_table(figures: list[ObjectFigures], summary: dict[str, float | None]) 
     values = [
         sum(f.n_trials for f in figures), s["trials_per_s_per_core"], s["wall_trials_per_s"],
         s["steps_per_trial"], s["achieved_steps_per_s"], s["physics_steps_per_s"],
-        s["bound_steps_per_s"], s["bound_ratio"], 100 * s["physics_share"],
+        s["bound_steps_per_s"], s["bound_ratio"], s["simulation_bound_ratio"],
+        s["held_bound_steps_per_s"], s["held_bound_ratio"], 100 * s["physics_share"],
         s["penetration_ms_per_trial"], s["success_rate"],
     ]  # fmt: skip
     print(_row("overall", values, digits))
     for f in figures:
         outcomes = ", ".join(f"{k} {v}" for k, v in sorted(f.failures.items()))
         print(
-            f"  {f.object_id}: {outcomes}; bound on {f.n_held_grasps} held grasps;"
+            f"  {f.object_id}: {outcomes}; held bound on {f.n_held_grasps} grasps;"
             f" setup {f.setup_s:.2f} s"
         )
 

@@ -147,11 +147,20 @@ def simulate_chunk(chunk: SimulateChunk) -> ChunkOutcome:
     table = pq.read_table(job.candidates_path).slice(chunk.start, chunk.stop - chunk.start)
     trials = _object_trials(chunk, hand)
     params_sha256 = job.params.params_hash()
-    rows = []
-    for candidate in table.to_pylist():
-        result = trials.run(candidate)
-        penetration = trials.penetration(result) if job.penetration else None
-        rows.append(trial_row(candidate, result, hand, params_sha256, penetration))
+    candidates = table.to_pylist()
+    # Every trial first, then every penetration: interleaved, the penetration's mesh work
+    # evicted the scene from the CPU caches and slowed the next trial's steps ~20 %.
+    results = [trials.run(candidate) for candidate in candidates]
+    rows = [
+        trial_row(
+            candidate,
+            result,
+            hand,
+            params_sha256,
+            trials.penetration(result) if job.penetration else None,
+        )
+        for candidate, result in zip(candidates, results, strict=True)
+    ]
     schema = arrow_schema(SCHEMA_NAME).with_metadata({CACHE_KEY_METADATA: key.encode()})
     with atomic_path(target) as tmp:
         pq.write_table(pa.Table.from_pylist(rows, schema=schema), tmp, compression="zstd")

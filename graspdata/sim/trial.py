@@ -14,7 +14,9 @@
 4. Metrics: outcome, drift per phase, contacts per finger, settled grasp.
 
 Controls are precomputed per trial; the physics runs in ``mj_step`` chunks between
-checks every ``check_every_steps`` steps, where failures end the trial early.
+checks every ``check_every_steps`` steps, where failures end the trial early. The
+closing ramp, which has per-step targets and no early exit, runs in one
+``mujoco.rollout`` call (bit-identical to single steps, without Python per step).
 Numerical blow-ups are reported as ``sim_unstable``, never raised.
 """
 
@@ -25,6 +27,7 @@ from dataclasses import dataclass
 from enum import Enum, StrEnum
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 from graspdata.sim.scene import Scene
@@ -41,6 +44,15 @@ _UNSTABLE_WARNINGS = np.array(
     dtype=np.intp,
 )
 _WORLD_DOWN = np.array([0.0, 0.0, -1.0])
+# What an open-loop ``rollout`` call takes per step: everything ``_reset`` and the
+# phases set besides the state (targets, wrist mocap, the closing phase's weight relief).
+_ROLLOUT_CONTROL = (
+    mujoco.mjtState.mjSTATE_CTRL
+    | mujoco.mjtState.mjSTATE_MOCAP_POS
+    | mujoco.mjtState.mjSTATE_MOCAP_QUAT
+    | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+)
+_FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
 class FailureReason(StrEnum):
@@ -258,7 +270,7 @@ class _Trial:
         self.object_start_pose = self._object_world_pose()
         ramp = _cosine_ramp(params.steps(params.close_duration_s))
         closing = self.pregrasp_ctrl + np.outer(ramp, self.target_ctrl - self.pregrasp_ctrl)
-        if self._advance(len(ramp), self._no_check, ctrl=closing) is _Check.UNSTABLE:
+        if self._open_loop(closing) is _Check.UNSTABLE:
             return False
         min_steps = params.steps(params.settle_min_s)
         settle = self._advance(params.steps(params.settle_max_s), self._settled_after(min_steps))
@@ -339,15 +351,47 @@ class _Trial:
                 return outcome
         return _Check.CONTINUE
 
+    def _open_loop(self, ctrl: np.ndarray) -> _Check:
+        """Steps with per-step actuator targets ``ctrl`` and no early exit, in one MuJoCo call.
+
+        ``mujoco.rollout`` steps the same ``mj_step`` in C from the full physics state and
+        warm start, so the result is bit-identical to a Python loop of single steps, without
+        that loop's per-step cost. Stability is checked at the end (a blow-up cannot end
+        the trial early here, only mark it), the J3 = J2 coupling at every
+        ``check_every_steps`` step as in ``_advance``.
+        """
+        model, data = self.model, self.data
+        initial = np.empty(mujoco.mj_stateSize(model, _FULL_STATE))
+        mujoco.mj_getState(model, data, initial, _FULL_STATE)
+        inputs = np.empty(mujoco.mj_stateSize(model, _ROLLOUT_CONTROL))
+        mujoco.mj_getState(model, data, inputs, _ROLLOUT_CONTROL)
+        control = np.repeat(inputs[None], len(ctrl), axis=0)
+        control[:, self.scene.actuator_ids] = ctrl  # CTRL leads the control vector
+        states, _ = mujoco.rollout.rollout(
+            model,
+            data,
+            initial[None],
+            control[None],
+            control_spec=_ROLLOUT_CONTROL,
+            initial_warmstart=data.qacc_warmstart[None],
+        )
+        self.steps += len(ctrl)
+        chunk = self.params.check_every_steps
+        checked = np.unique(np.append(np.arange(chunk, len(ctrl), chunk), len(ctrl))) - 1
+        self._track_coupling(states[0, checked, 1 : 1 + model.nq])  # after TIME: QPOS
+        return _Check.UNSTABLE if self._unstable() else _Check.CONTINUE
+
     def _unstable(self) -> bool:
         return simulation_unstable(self.data)
 
-    def _track_coupling(self) -> None:
+    def _track_coupling(self, qpos: np.ndarray | None = None) -> None:
+        """Largest J3 - ratio x J2 error so far, over ``data.qpos`` or rows of ``qpos``."""
         pairs = self.scene.coupling_qpos_adr
         if not len(pairs):
             return
-        qpos = self.data.qpos
-        error = np.abs(qpos[pairs[:, 0]] - self.scene.coupling_ratios * qpos[pairs[:, 1]])
+        qpos = self.data.qpos if qpos is None else qpos
+        followers, leaders = qpos[..., pairs[:, 0]], qpos[..., pairs[:, 1]]
+        error = np.abs(followers - self.scene.coupling_ratios * leaders)
         self.max_coupling_error = max(self.max_coupling_error, float(error.max()))
 
     def _no_check(self, _steps_done: int) -> _Check:

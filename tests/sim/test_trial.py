@@ -197,3 +197,17 @@ def test_the_outcome_does_not_depend_on_the_object_frame(hand, params, wrap_resu
     for phase in ("gravity", "shake"):  # gravity acts the same way relative to the hand
         assert result.drift_m[phase] == pytest.approx(wrap_result.drift_m[phase], abs=2e-4)
         assert result.drift_rad[phase] == pytest.approx(wrap_result.drift_rad[phase], abs=2e-3)
+
+
+def test_the_one_call_closing_ramp_equals_single_steps(hand, light_can, wrap_result, monkeypatch):
+    """The rollout of the closing ramp is bit-identical to stepping it in Python."""
+    from graspdata.sim import trial as trial_module
+
+    def single_steps(self, ctrl):
+        return self._advance(len(ctrl), self._no_check, ctrl=ctrl)
+
+    monkeypatch.setattr(trial_module._Trial, "_open_loop", single_steps)
+    assert run_trial(light_can, wrap_candidate(hand)) == wrap_result
+    opened = run_trial(light_can, wrap_candidate(hand, palm_distance_m=0.07))
+    monkeypatch.undo()
+    assert run_trial(light_can, wrap_candidate(hand, palm_distance_m=0.07)) == opened
