@@ -78,7 +78,17 @@ class LocalProcessExecutor(Executor):
                 continue
             while not suspects and pending and len(running) < 2 * self._workers:
                 index = pending.pop()
-                running[self._get_pool().submit(fn, items[index])] = index
+                try:
+                    future = self._get_pool().submit(fn, items[index])
+                except BrokenProcessPool:  # a worker died before any of its futures said so
+                    pending.append(index)  # never started
+                    suspects.extend(running.values())
+                    running.clear()
+                    self.close()
+                    break
+                running[future] = index
+            if not running:
+                continue
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
                 index = running.pop(future)

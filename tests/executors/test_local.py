@@ -47,3 +47,44 @@ def test_make_executor_picks_inline_for_one_worker():
     assert make_executor("local", 2).workers == 2
     with pytest.raises(ValueError, match="unknown executor"):
         make_executor("cluster")
+
+
+class _PoolBrokenAtSubmit:
+    """A pool whose third submit finds it broken (a worker died unobserved); later pools work."""
+
+    pools_made = 0
+
+    def __init__(self) -> None:
+        type(self).pools_made += 1
+        self.broken_on = 3 if type(self).pools_made == 1 else None
+        self.submitted = 0
+
+    def submit(self, fn, item):
+        from concurrent.futures import Future
+        from concurrent.futures.process import BrokenProcessPool
+
+        self.submitted += 1
+        if self.submitted == self.broken_on:
+            raise BrokenProcessPool("a child process terminated abruptly")
+        future: Future = Future()
+        future.set_result(fn(item))
+        return future
+
+    def shutdown(self, wait: bool = True, cancel_futures: bool = False) -> None:
+        pass
+
+
+def test_a_pool_found_broken_at_submit_loses_no_task(monkeypatch):
+    executor = LocalProcessExecutor(2)
+    monkeypatch.setattr(_PoolBrokenAtSubmit, "pools_made", 0)
+
+    def get_pool():
+        if executor._pool is None:
+            executor._pool = _PoolBrokenAtSubmit()
+        return executor._pool
+
+    monkeypatch.setattr(executor, "_get_pool", get_pool)
+    results = {r.index: r for r in executor.map_unordered(abs, list(range(-4, 4)))}
+    assert sorted(results) == list(range(8))
+    assert all(r.ok and r.value == abs(i - 4) for i, r in results.items())
+    assert _PoolBrokenAtSubmit.pools_made >= 2
