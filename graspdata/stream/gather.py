@@ -52,7 +52,7 @@ class OrderedGather:
         self.slots_needed = list(slots_needed)
         self._executor = ThreadPoolExecutor(1, thread_name_prefix="graspdata-read-ahead")
         self._pending: dict[int, tuple[Future[list[LoadedExperience]], int]] = {}
-        self._groups_in_flight: list[Future[list[LoadedExperience]]] = []
+        self._current_group: Future[list[LoadedExperience]] | None = None
         self._next_need = 0
         self._current: LoadedExperience | None = None
         self._current_slot = -1
@@ -73,13 +73,20 @@ class OrderedGather:
         return group
 
     def _read_ahead(self) -> None:
-        self._groups_in_flight = [f for f in self._groups_in_flight if not f.done()]
-        while len(self._groups_in_flight) < READ_AHEAD:
+        """Queue reads until ``READ_AHEAD`` groups wait whole, besides the one being gathered.
+
+        Counted by what is not consumed yet, not by what is still reading: a trainer
+        slower than the reads must not let finished groups pile up.
+        """
+        while True:
+            waiting = {id(future) for future, _ in self._pending.values()}
+            started = self._current_group is not None and id(self._current_group) in waiting
+            if len(waiting) - started >= READ_AHEAD:
+                return
             group = self._next_group()
             if not group:
                 return
             future = self._executor.submit(self._read, group)
-            self._groups_in_flight.append(future)
             for position, slot in enumerate(group):
                 self._pending[slot] = (future, position)
 
@@ -106,6 +113,7 @@ class OrderedGather:
                 raise RuntimeError(f"experience slot {slot} was not among the slots needed")
             future, position = pending
             self._current, self._current_slot = future.result()[position], slot
+            self._current_group = future
             self._read_ahead()
         assert self._current is not None
         return self._current
