@@ -37,7 +37,7 @@ CHECKS: tuple[tuple[str, str], ...] = (
     ("split-unique", "no grasp appears twice, in particular not in two splits"),
     ("grasp-objects", "every grasp's object is in objects.parquet and kept"),
     ("experience-order", "the experience order is exactly the kept objects, indexed 0..n-1"),
-    ("grasp-order", "grasps sorted by experience, split, candidate; a row group per object"),
+    ("grasp-order", "grasps sorted by experience, split, candidate; row group per object, split"),
     ("quaternions", "wrist quaternions have unit norm"),
     ("joint-limits", "joint angles have the hand's length and lie inside its limits"),
     ("joint-couplings", "coupled joints follow their leaders (J3 = J2)"),

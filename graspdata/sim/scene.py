@@ -80,6 +80,12 @@ class SimParams:
       and ``drop_rotation_rad`` (15°) from the settled grasp (DexGraspBench: 5 cm, 15°;
       the stricter translation keeps success labels conservative). Checked every
       ``check_every_steps`` steps, where a failed trial stops early.
+    - no contact: the closed hand touches nothing *and* the object moved less than
+      ``no_contact_drift_m`` / ``no_contact_drift_rad`` while the fingers closed (held
+      weightless and damped, only a touch moves it: untouched objects moved exactly 0,
+      touched ones 1.2-94 mm on the bench objects). A hand that shoved the object out of
+      reach is dropped, not contact-free: judged at the last instant alone, the dt/2
+      audit swapped the two reasons in 5-7 of 50-150 trials.
     """
 
     # --- numerics -------------------------------------------------------------
@@ -124,6 +130,8 @@ class SimParams:
     stable_speed_mps: float = 0.01
     stable_angular_speed_radps: float = 0.2
     stable_joint_speed_radps: float = 0.2
+    no_contact_drift_m: float = 1e-4
+    no_contact_drift_rad: float = 1e-3
     check_every_steps: int = 10
 
     def __post_init__(self) -> None:

@@ -204,7 +204,7 @@ class _Trial:
         settled = self._settled_grasp()
         self.drift_m[Phase.CLOSE], self.drift_rad[Phase.CLOSE] = self._object_world_motion()
         contacts = self._contacts_per_part()
-        if not any(contacts.values()):
+        if not any(contacts.values()) and not self._touched_while_closing():
             return self._result(FailureReason.NO_CONTACT, approach_m, settled, contacts)
         self.reference_pose = self._object_in_hand()
         gravity = self._hold_under_gravity()
@@ -481,6 +481,14 @@ class _Trial:
     def _deepest_penetration_m(self) -> float:
         _, distances = self._hand_object_contacts()
         return float(max(0.0, -distances.min())) if distances.size else 0.0
+
+    def _touched_while_closing(self) -> bool:
+        """Whether closing moved the object: weightless and damped, only a touch can."""
+        params = self.params
+        return (
+            self.drift_m[Phase.CLOSE] >= params.no_contact_drift_m
+            or self.drift_rad[Phase.CLOSE] >= params.no_contact_drift_rad
+        )
 
     def _contacts_per_part(self) -> dict[str, int]:
         parts = self.scene.geom_part[self._hand_object_contacts()[0]]
