@@ -9,16 +9,21 @@ aside first so a reader sees either the old or the new folder, never a mix).
 from __future__ import annotations
 
 import contextlib
+import glob
 import hashlib
 import json
+import logging
 import os
 import shutil
+import socket
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 _CHUNK = 1 << 20
+
+log = logging.getLogger(__name__)
 
 
 def sha256_bytes(data: bytes) -> str:
@@ -99,3 +104,50 @@ def replace_dir(source: Path, target: Path) -> None:
         shutil.rmtree(trash, ignore_errors=True)
     else:
         os.replace(source, target)
+
+
+def _owner() -> str:
+    """``<host>-<pid>`` of this process, without dots (they separate the name's parts)."""
+    return f"{socket.gethostname().replace('.', '_')}-{os.getpid()}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_stale_staging(parent: Path, name: str) -> list[Path]:
+    """Remove ``staging_dir`` folders for ``name`` left by dead processes of this host.
+
+    A build killed mid-way (SIGKILL, power loss) cannot clean up after itself; the next
+    build of the same name does. Folders of live processes, of other hosts, or not made
+    by ``staging_dir`` are left alone.
+    """
+    host = _owner().rsplit("-", 1)[0]
+    removed = []
+    for path in Path(parent).glob(f".{glob.escape(name)}.*.tmp"):
+        owner = path.name[len(name) + 2 :].split(".", 1)[0]
+        owner_host, _, pid = owner.rpartition("-")
+        if owner_host != host or not pid.isdigit() or _alive(int(pid)):
+            continue
+        shutil.rmtree(path, ignore_errors=True)
+        log.warning("removed %s, left by an interrupted build (process %s is gone)", path, pid)
+        removed.append(path)
+    return removed
+
+
+def staging_dir(parent: Path, name: str) -> Path:
+    """A new empty folder in ``parent`` to build ``name`` in before it is moved into place.
+
+    Named ``.<name>.<host>-<pid>.<random>.tmp`` so that a later build can tell a dead
+    build's leftovers (removed first) from a running one's.
+    """
+    parent = Path(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_staging(parent, name)
+    return Path(tempfile.mkdtemp(prefix=f".{name}.{_owner()}.", suffix=".tmp", dir=parent))

@@ -16,7 +16,6 @@ import json
 import logging
 import os
 import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +26,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from graspdata.atomic import sha256_bytes, sha256_json, write_bytes_atomic
+from graspdata.atomic import sha256_bytes, sha256_json, staging_dir, write_bytes_atomic
 from graspdata.objects.table import objects_dir
 from graspdata.release import layout
 from graspdata.release.assets import same_as_published
@@ -312,7 +311,7 @@ def write_release(
     """
     target = layout.release_dir(releases_dir, plan.name, plan.version)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{plan.version}.", suffix=".tmp", dir=target.parent))
+    tmp = staging_dir(target.parent, plan.version)
     try:
         manifest, facts = _build(tmp, plan)
         built = sha256_bytes((tmp / layout.MANIFEST).read_bytes())

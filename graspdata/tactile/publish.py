@@ -27,7 +27,6 @@ import json
 import logging
 import os
 import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -39,7 +38,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import zarr
 
-from graspdata.atomic import sha256_bytes, sha256_json, write_bytes_atomic, write_json_atomic
+from graspdata.atomic import (
+    sha256_bytes,
+    sha256_json,
+    staging_dir,
+    write_bytes_atomic,
+    write_json_atomic,
+)
 from graspdata.hands import HandSpec
 from graspdata.objects.table import objects_dir
 from graspdata.release.assets import copy_hand_files, copy_object_files
@@ -328,7 +333,7 @@ def publish_tactile_release(
     jobs = list(jobs)
     target = release_dir(releases_dir, settings.name, settings.version)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{settings.version}.", suffix=".tmp", dir=target.parent))
+    tmp = staging_dir(target.parent, settings.version)
     try:
         manifest, table = _build(tmp, Path(workdir), jobs, settings, unstable_dropped)
         conflict = (

@@ -242,3 +242,36 @@ def test_nothing_to_release_is_a_clear_error(object_workdir, tmp_path):
     shutil.rmtree(work / "trials")
     with pytest.raises(PlanError, match="no object passes the filter"):
         run_release_stage(work, release_config(), tmp_path / "releases", None)
+
+
+def test_a_killed_build_leaves_nothing_behind_the_next_build(object_workdir, tmp_path):
+    """SIGKILL mid-build leaves its staging folder; the next build of the version removes it."""
+    import signal
+    import subprocess
+    import sys
+
+    from graspdata.atomic import staging_dir
+
+    releases = tmp_path / "releases" / "testset"
+    script = (
+        "import sys, time; from pathlib import Path; from graspdata.atomic import staging_dir; "
+        "p = staging_dir(Path(sys.argv[1]), '1.0.0'); (p / 'half.parquet').write_bytes(b'x'); "
+        "print(p, flush=True); time.sleep(60)"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", script, str(releases)], stdout=subprocess.PIPE, text=True
+    )
+    left = Path(child.stdout.readline().strip())
+    live = staging_dir(releases, "1.0.0")  # this process: alive, so kept by later builds
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait()
+    foreign = releases / ".1.0.0.otherhost-1.abc.tmp"
+    foreign.mkdir()
+    assert left.is_dir()
+    work = copy_workdir(object_workdir, tmp_path / "work")
+    summary = run_release_stage(work, release_config(), tmp_path / "releases", None)
+    assert not left.exists()  # the dead build's folder is gone
+    assert live.is_dir() and foreign.is_dir()
+    assert sorted(p.name for p in releases.iterdir()) == sorted(
+        [summary.path.name, live.name, foreign.name]
+    )
