@@ -224,6 +224,7 @@ def _structure(m: Mapping[str, Any]) -> str:
             "",
             "```python",
             "import pandas as pd, duckdb, zarr",
+            "",
             f'grasps = pd.read_parquet("{GRASPS_DIR}")',
             f'objects = pd.read_parquet("{OBJECTS_TABLE}")',
             f"duckdb.sql(\"SELECT split, count(*) FROM '{GRASPS_DIR}/*.parquet' GROUP BY split\")",

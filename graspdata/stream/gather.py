@@ -143,7 +143,7 @@ class IIDGather:
     def __init__(
         self, reader: ExperienceReader, experiences: Sequence[Experience], counts: Sequence[int]
     ) -> None:
-        everything = [reader.load(e) for e in experiences]
+        everything = reader.load_many(experiences)  # one Parquet call per part file
         self.arrays = GraspArrays.concatenate([x.arrays for x in everything])
         indices = np.asarray([e.index for e in experiences], dtype=np.int64)
         self.experience = np.repeat(indices, np.asarray(counts, dtype=np.int64))

@@ -182,6 +182,7 @@ def _structure(m: Mapping[str, Any]) -> str:
             "",
             "```python",
             "import pandas as pd, zarr",
+            "",
             f'trials = pd.read_parquet("{layout.TRIALS_TABLE}")',
             f'arrays = zarr.open_group("{layout.TRIALS_ZARR}", mode="r")',
             'tactile = arrays["tactile"][trials.row[0]]  # (T, taxels) of the first trial',
