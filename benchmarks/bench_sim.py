@@ -343,7 +343,7 @@ def timing_mj_step() -> Iterator[_TimedMujoco]:
 
 
 # The per-step inputs a trial sets besides the state (the same spec its open-loop calls use).
-REPLAY_CONTROL = trial_module._ROLLOUT_CONTROL
+REPLAY_CONTROL = trial_module.OPEN_LOOP_CONTROL
 FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
@@ -376,6 +376,7 @@ class _RecordingMujoco:
 
     def __init__(self) -> None:
         self.recording = TrialRecording()
+        self._parts: list[tuple[np.ndarray, list[np.ndarray]]] = []
         self.rollout = SimpleNamespace(rollout=self._rollout)  # mujoco.rollout.rollout
 
     def __getattr__(self, name: str) -> object:
@@ -387,11 +388,17 @@ class _RecordingMujoco:
             recording.initial_state = _state(model, data, FULL_STATE)
             recording.initial_warmstart = data.qacc_warmstart.copy()
         damping = model.dof_damping.copy()
-        if recording.segments and np.array_equal(recording.segments[-1][0], damping):
-            previous = recording.segments[-1][1]
-            recording.segments[-1] = (damping, np.concatenate([previous, controls]))
-        else:
-            recording.segments.append((damping, controls))
+        if not self._parts or not np.array_equal(self._parts[-1][0], damping):
+            self._parts.append((damping, []))
+        self._parts[-1][1].append(controls)
+
+    def finish(self, model: mujoco.MjModel, data: mujoco.MjData) -> TrialRecording:
+        """The recording of the trial that just ended (stretches joined once, here)."""
+        recording = self.recording
+        recording.segments = [(d, np.concatenate(parts)) for d, parts in self._parts]
+        recording.final_state = _state(model, data, FULL_STATE)
+        self.recording, self._parts = TrialRecording(), []
+        return recording
 
     def mj_step(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1) -> None:
         inputs = _state(model, data, REPLAY_CONTROL)
@@ -414,10 +421,8 @@ def record_trials(scene: Scene, inputs: list[TrialInput]) -> list[TrialRecording
     recordings = []
     try:
         for candidate in inputs:
-            recorder.recording = TrialRecording()
             run_trial(scene, candidate, data)
-            recorder.recording.final_state = _state(scene.model, data, FULL_STATE)
-            recordings.append(recorder.recording)
+            recordings.append(recorder.finish(scene.model, data))
     finally:
         trial_module.mujoco = original
     return recordings

@@ -310,7 +310,6 @@ def write_release(
     ``ReleaseExistsError``, since a published version never changes.
     """
     target = layout.release_dir(releases_dir, plan.name, plan.version)
-    target.parent.mkdir(parents=True, exist_ok=True)
     tmp = staging_dir(target.parent, plan.version)
     try:
         manifest, facts = _build(tmp, plan)

@@ -46,7 +46,7 @@ _UNSTABLE_WARNINGS = np.array(
 _WORLD_DOWN = np.array([0.0, 0.0, -1.0])
 # What an open-loop ``rollout`` call takes per step: everything ``_reset`` and the
 # phases set besides the state (targets, wrist mocap, the closing phase's weight relief).
-_ROLLOUT_CONTROL = (
+OPEN_LOOP_CONTROL = (
     mujoco.mjtState.mjSTATE_CTRL
     | mujoco.mjtState.mjSTATE_MOCAP_POS
     | mujoco.mjtState.mjSTATE_MOCAP_QUAT
@@ -363,8 +363,8 @@ class _Trial:
         model, data = self.model, self.data
         initial = np.empty(mujoco.mj_stateSize(model, _FULL_STATE))
         mujoco.mj_getState(model, data, initial, _FULL_STATE)
-        inputs = np.empty(mujoco.mj_stateSize(model, _ROLLOUT_CONTROL))
-        mujoco.mj_getState(model, data, inputs, _ROLLOUT_CONTROL)
+        inputs = np.empty(mujoco.mj_stateSize(model, OPEN_LOOP_CONTROL))
+        mujoco.mj_getState(model, data, inputs, OPEN_LOOP_CONTROL)
         control = np.repeat(inputs[None], len(ctrl), axis=0)
         control[:, self.scene.actuator_ids] = ctrl  # CTRL leads the control vector
         states, _ = mujoco.rollout.rollout(
@@ -372,13 +372,14 @@ class _Trial:
             data,
             initial[None],
             control[None],
-            control_spec=_ROLLOUT_CONTROL,
+            control_spec=OPEN_LOOP_CONTROL,
             initial_warmstart=data.qacc_warmstart[None],
         )
         self.steps += len(ctrl)
         chunk = self.params.check_every_steps
         checked = np.unique(np.append(np.arange(chunk, len(ctrl), chunk), len(ctrl))) - 1
-        self._track_coupling(states[0, checked, 1 : 1 + model.nq])  # after TIME: QPOS
+        qpos_start = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_TIME)  # TIME, then QPOS
+        self._track_coupling(states[0, checked, qpos_start : qpos_start + model.nq])
         return _Check.UNSTABLE if self._unstable() else _Check.CONTINUE
 
     def _unstable(self) -> bool:

@@ -128,7 +128,7 @@ class OrderedGather:
                 index = loaded.experience.index
                 clouds[index] = loaded.points
                 parts.append(loaded.arrays.take(segment.positions))
-                experience.append(np.full(len(segment.rows), index, dtype=np.int64))
+                experience.append(np.full(len(segment), index, dtype=np.int64))
         return GraspArrays.concatenate(parts), np.concatenate(experience), clouds
 
     def close(self) -> None:

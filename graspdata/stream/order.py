@@ -19,7 +19,7 @@ turn, yields a rank's blocks in exactly their local order, whatever ``num_worker
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -102,15 +102,25 @@ class Partition:
 
 @dataclass(frozen=True)
 class Segment:
-    """Positions of one experience inside a range: ``rows`` index its selected samples.
+    """Positions of one experience inside a range.
 
-    ``positions`` is the same stretch as positions in the experience's epoch order, so
-    ``experience_samples[order.permutation(slot)][positions]`` is ``experience_samples[rows]``.
+    ``positions`` is the stretch as positions in the experience's epoch order;
+    ``rows`` (computed on use) are the same samples as indices of its selected samples,
+    so ``experience_samples[order.permutation(slot)][positions]`` is
+    ``experience_samples[rows]``. A gather that permuted the experience once needs only
+    ``positions``.
     """
 
     slot: int  # position of the experience in the selection (0 = first selected)
-    rows: np.ndarray
     positions: slice
+    order: EpochOrder = field(repr=False, compare=False)
+
+    def __len__(self) -> int:
+        return self.positions.stop - self.positions.start
+
+    @property
+    def rows(self) -> np.ndarray:
+        return self.order.rows(self.slot, self.positions)
 
 
 class EpochOrder:
@@ -155,6 +165,12 @@ class EpochOrder:
         size, index = int(self.counts[slot]), int(self.experience_indices[slot])
         return experience_permutation(self.seed, self.epoch, index, size)
 
+    def rows(self, slot: int, positions: slice) -> np.ndarray:
+        """Indices of experience ``slot``'s samples at ``positions`` of its epoch order."""
+        if not self.shuffle:
+            return np.arange(positions.start, positions.stop)
+        return self._permutation(slot)[positions]
+
     def iid_positions(self, start: int, stop: int) -> np.ndarray:
         """IID view: the concatenated-sample indices at positions ``[start, stop)``."""
         if self._global is None:
@@ -186,12 +202,7 @@ class EpochOrder:
             end = min(stop, int(self.offsets[slot + 1]))
             if end > start:
                 within = slice(start - int(self.offsets[slot]), end - int(self.offsets[slot]))
-                rows = (
-                    self._permutation(slot)[within]
-                    if self.shuffle
-                    else np.arange(within.start, within.stop)
-                )
-                segments.append(Segment(slot, rows, within))
+                segments.append(Segment(slot, within, self))
             start = end
             slot += 1
         return segments

@@ -259,7 +259,8 @@ def _check_objects(root: Path, manifest: dict[str, Any], objects: pa.Table) -> N
             size, group = row[f"n_{split}"], row[layout.ROW_GROUP_COLUMNS[split]]
             if size is None or (group is None) != (size == 0):
                 raise ReleaseFormatError(
-                    f"{where}: {split} has {size} grasps but row group {group}"
+                    f"{where}: {split} has {size} grasps but {layout.ROW_GROUP_COLUMNS[split]} "
+                    f"is {group} (a row group exactly when the split has grasps)"
                 )
 
 

@@ -332,7 +332,6 @@ def publish_tactile_release(
     """Build the release from the jobs' shards and publish it (checked unless ``verify`` off)."""
     jobs = list(jobs)
     target = release_dir(releases_dir, settings.name, settings.version)
-    target.parent.mkdir(parents=True, exist_ok=True)
     tmp = staging_dir(target.parent, settings.version)
     try:
         manifest, table = _build(tmp, Path(workdir), jobs, settings, unstable_dropped)

@@ -116,7 +116,8 @@ def test_a_row_group_for_an_empty_split_is_refused(copy):
     _edit_manifest(
         copy, lambda m: m["files"].update({"objects.parquet": {"bytes": size, "sha256": digest}})
     )
-    with pytest.raises(ReleaseFormatError, match=f"val has 0 grasps but row group {groups[0]}"):
+    match = f"val has 0 grasps but grasps_row_group_val is {groups[0]}"
+    with pytest.raises(ReleaseFormatError, match=match):
         open_release(copy)
 
 
