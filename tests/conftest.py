@@ -2,12 +2,24 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 import trimesh
 
 from graspdata.config import ProcessingConfig
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Turn Ray's token authentication off before any test module imports ray.
+
+    Ray 2.61 reads ``RAY_AUTH_MODE`` when it is imported, not when a cluster starts: a
+    value set later reaches the started cluster but not the client, which then fails
+    with ``AuthenticationError``. The tests start their own local instances, so they
+    need no token, and without one Ray writes nothing into the home folder.
+    """
+    os.environ["RAY_AUTH_MODE"] = "disabled"
 
 
 @pytest.fixture

@@ -1,7 +1,9 @@
 """A local Ray instance for the Ray executor tests, started once and removed afterwards.
 
-Ray 2.60 turns token authentication on by default and writes the token into the home
-folder; ``RAY_AUTH_MODE=disabled`` keeps a test run from leaving anything there. The
+Ray turns token authentication on by default (2.59 for local instances, 2.61 for all)
+and writes the token into the home folder. ``tests/conftest.py`` sets
+``RAY_AUTH_MODE=disabled`` before any test module imports ray (Ray 2.61 reads it at
+import time), so a test run leaves nothing there; the fixture asserts it. The
 session folder goes into a private temporary folder (short: Ray's socket paths must stay
 under the 107-character limit) that is deleted at the end.
 """
@@ -20,10 +22,9 @@ import pytest
 @pytest.fixture(scope="session")
 def ray_instance() -> Iterator[object]:
     ray = pytest.importorskip("ray", reason="ray is not installed: pip install -e '.[dev,ray]'")
-    previous = os.environ.get("RAY_AUTH_MODE")
-    os.environ["RAY_AUTH_MODE"] = "disabled"
+    assert os.environ.get("RAY_AUTH_MODE") == "disabled", "tests/conftest.py did not run first"
     home_ray = Path.home() / ".ray"
-    home_ray_existed = home_ray.exists()
+    home_before = _listing(home_ray)
     session = tempfile.mkdtemp(prefix="gd-ray-", dir="/tmp")
     ray.init(num_cpus=2, include_dashboard=False, _temp_dir=session, log_to_driver=False)
     try:
@@ -31,8 +32,11 @@ def ray_instance() -> Iterator[object]:
     finally:
         ray.shutdown()
         shutil.rmtree(session, ignore_errors=True)
-        if previous is None:
-            os.environ.pop("RAY_AUTH_MODE", None)
-        else:
-            os.environ["RAY_AUTH_MODE"] = previous
-    assert home_ray_existed or not home_ray.exists(), "Ray wrote into the home folder"
+    assert _listing(home_ray) == home_before, f"Ray wrote into {home_ray}"
+
+
+def _listing(folder: Path) -> list[tuple[str, int]] | None:
+    """Every file below ``folder`` with its size, or None when it does not exist."""
+    if not folder.exists():
+        return None
+    return sorted((str(p), p.stat().st_size) for p in folder.rglob("*") if p.is_file())
