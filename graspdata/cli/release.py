@@ -33,6 +33,7 @@ def _config(
 ) -> PipelineConfig:
     """The stage config with command-line overrides applied and validated."""
     from graspdata.config import ConfigError, parse_config
+    from graspdata.release.plan import PlanError
     from graspdata.release.stage import load_stage_config
 
     try:
@@ -41,7 +42,7 @@ def _config(
         for section, values in overrides.items():
             data[section].update({k: v for k, v in values.items() if v is not None})
         return parse_config(data, origin="command line")
-    except (ConfigError, FileNotFoundError) as error:
+    except (ConfigError, PlanError, FileNotFoundError) as error:
         raise fail(str(error), code=2) from None
 
 

@@ -1,8 +1,13 @@
 """The filter, split and release stages as ``graspdata run`` and the CLI call them.
 
 ``filter`` and ``split`` write their decisions into ``WORKDIR/dataset/`` so they can be
-inspected and tuned before publishing; ``release`` recomputes both from the trials and
-the config (see ``graspdata.release.plan``) and publishes ``RELEASES/<name>/<version>``.
+inspected and tuned before publishing, and record the settings that made them in
+``WORKDIR/dataset/settings.json``. ``release`` publishes exactly those decisions: the
+stand-alone commands start from the recorded settings, and a release whose config asks
+for other filter or split settings than the recorded ones is refused with both named,
+instead of publishing a dataset the user was never shown. The release recomputes the
+decisions from the trials and those settings (deterministic, see
+``graspdata.release.plan``) and publishes ``RELEASES/<name>/<version>``.
 """
 
 from __future__ import annotations
@@ -12,16 +17,18 @@ import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from graspdata.atomic import atomic_path
+from graspdata.atomic import atomic_path, write_json_atomic
 from graspdata.config import PipelineConfig, load_config, parse_config
 from graspdata.release.filter import FilterResult
 from graspdata.release.inputs import dataset_stage_key, table_key, with_key
 from graspdata.release.layout import OBJECTS_SCHEMA, SPLITS
 from graspdata.release.plan import (
+    PlanError,
     check_version,
     decision_row,
     effective_config,
@@ -39,6 +46,7 @@ DATASET_DIR = "dataset"
 FILTER_TABLE = "objects.parquet"
 SPLITS_TABLE = "splits.parquet"
 SPLITS_SCHEMA = "splits"
+SETTINGS_FILE = "settings.json"
 RESOLVED_CONFIG = "pipeline.resolved.json"
 DEFAULT_RELEASES_DIR = Path("releases")
 DEFAULT_DATA_CARDS_DIR = Path("data_cards")
@@ -52,20 +60,92 @@ def dataset_dir(workdir: Path) -> Path:
 def load_stage_config(workdir: Path, config: Path | None = None) -> PipelineConfig:
     """The config a stand-alone ``filter``/``split``/``release`` command uses.
 
-    ``config`` (a TOML file or a shipped pipeline name) if given, otherwise the workdir's
-    ``pipeline.resolved.json`` from the last ``graspdata run``, otherwise the defaults
-    under the pipeline name ``graspdata``.
+    ``config`` (a TOML file or a shipped pipeline name) if given. Otherwise the workdir's
+    ``pipeline.resolved.json`` from the last ``graspdata run`` (else the defaults under
+    the pipeline name ``graspdata``), with the ``[filter]`` and ``[split]`` settings that
+    the last ``filter`` or ``split`` of this workdir recorded: so ``graspdata split
+    --ratios 8:1:1`` followed by ``graspdata release`` publishes the 8:1:1 split.
     """
     if config is not None:
         path = config if config.exists() or config.suffix else pipeline_path(str(config))
         return effective_config(load_config(path))
     resolved = Path(workdir) / RESOLVED_CONFIG
     if resolved.is_file():
-        return effective_config(
-            parse_config(json.loads(resolved.read_text()), origin=str(resolved))
+        data = json.loads(resolved.read_text())
+        origin = str(resolved)
+    else:
+        data = {"pipeline": {"name": "graspdata", "stages": ["release"]}, "release": {}}
+        origin = "defaults"
+    return with_recorded_settings(workdir, parse_config(data, origin=origin))
+
+
+def with_recorded_settings(workdir: Path, config: PipelineConfig) -> PipelineConfig:
+    """``config`` with the ``[filter]``/``[split]`` the workdir's last filter/split used."""
+    recorded = read_recorded_settings(workdir)
+    if recorded is None:
+        return effective_config(config)
+    data = {**config.resolved(), "filter": recorded["filter"], "split": recorded["split"]}
+    return effective_config(parse_config(data, origin=str(settings_path(workdir))))
+
+
+def settings_path(workdir: Path) -> Path:
+    """``WORKDIR/dataset/settings.json``: the filter and split settings last applied."""
+    return dataset_dir(workdir) / SETTINGS_FILE
+
+
+def dataset_settings(config: PipelineConfig) -> dict[str, Any]:
+    """The ``[filter]`` and ``[split]`` sections that decide a dataset (seed resolved)."""
+    config = effective_config(config)
+    assert config.filter is not None and config.split is not None
+    split = config.split.model_dump(mode="json")
+    split["seed"] = split_settings(config).seed
+    return {"filter": config.filter.model_dump(mode="json"), "split": split}
+
+
+def read_recorded_settings(workdir: Path) -> dict[str, Any] | None:
+    """The settings the last ``filter``/``split`` recorded in the workdir, or None."""
+    path = settings_path(workdir)
+    if not path.is_file():
+        return None
+    try:
+        recorded = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise PlanError(f"{path}: not valid JSON ({error}); rerun graspdata filter") from None
+    if not isinstance(recorded, dict) or not {"filter", "split"} <= set(recorded):
+        raise PlanError(f"{path}: needs 'filter' and 'split'; rerun graspdata filter")
+    return recorded
+
+
+def _record_settings(workdir: Path, config: PipelineConfig, stage: str) -> None:
+    settings = {**dataset_settings(config), "recorded_by": stage}
+    if read_recorded_settings(workdir) != settings:
+        write_json_atomic(settings_path(workdir), settings)
+
+
+def _describe(settings: dict[str, Any]) -> str:
+    """``min_successes 1, min_yield 0; ratios 8:1:1, seed 3, successes only``."""
+    filters, split = settings["filter"], settings["split"]
+    ratios = ":".join(f"{split['ratios'][k]:g}" for k in SPLITS)
+    failures = "with failures" if split["include_failures"] else "successes only"
+    thresholds = ", ".join(f"{key} {value:g}" for key, value in sorted(filters.items()))
+    return f"{thresholds}; ratios {ratios}, seed {split['seed']}, {failures}"
+
+
+def check_recorded_settings(workdir: Path, config: PipelineConfig) -> None:
+    """Refuse to release other filter/split settings than the workdir's recorded ones."""
+    recorded = read_recorded_settings(workdir)
+    if recorded is None:
+        return
+    wanted = dataset_settings(config)
+    decided = {key: recorded[key] for key in ("filter", "split")}
+    if decided != wanted:
+        by = recorded.get("recorded_by", "filter/split")
+        raise PlanError(
+            f"{settings_path(workdir)}: graspdata {by} decided this dataset with "
+            f"{_describe(decided)}, but the release config says {_describe(wanted)}; "
+            "release without --config to publish the recorded decisions, or rerun "
+            "graspdata filter and split with this config"
         )
-    default = {"pipeline": {"name": "graspdata", "stages": ["release"]}, "release": {}}
-    return effective_config(parse_config(default, origin="defaults"))
 
 
 def run_filter_stage(workdir: Path, config: PipelineConfig) -> FilterResult:
@@ -74,6 +154,7 @@ def run_filter_stage(workdir: Path, config: PipelineConfig) -> FilterResult:
     settings = split_settings(config)
     key = dataset_stage_key(workdir, config, settings, "filter")
     target = dataset_dir(workdir) / FILTER_TABLE
+    _record_settings(workdir, config, "filter")
     if table_key(target) == key:  # same inputs and settings: the table is up to date
         return result
     rows = [decision_row(r, d, settings) for r, d in zip(records, result.decisions, strict=True)]
@@ -98,6 +179,7 @@ def run_split_stage(workdir: Path, config: PipelineConfig) -> SplitSummary:
     settings = split_settings(config)
     key = dataset_stage_key(workdir, config, settings, "split")
     target = dataset_dir(workdir) / SPLITS_TABLE
+    _record_settings(workdir, config, "split")
     if table_key(target) == key:  # up to date: skip reading every trial row again
         table = pq.read_table(target, columns=["split"])
     else:
@@ -139,6 +221,7 @@ def run_release_stage(
             raise ReleaseExistsError(
                 f"{forced}: --force must name a new version; {force_version} is published"
             )
+    check_recorded_settings(workdir, config)
     plan = plan_release(workdir, config, version=force_version)
     planned = time.perf_counter()
     summary = write_release(plan, releases_dir, data_cards_dir, verify=verify)

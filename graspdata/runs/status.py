@@ -198,10 +198,15 @@ def _simulate_status(workdir: Path, config: PipelineConfig, run: LastRun) -> Sta
 
 def _dataset_status(workdir: Path, config: PipelineConfig, stage: str) -> StageStatus:
     from graspdata.release.inputs import dataset_stage_key, table_key
-    from graspdata.release.plan import effective_config, split_settings
-    from graspdata.release.stage import FILTER_TABLE, SPLITS_TABLE, dataset_dir
+    from graspdata.release.plan import split_settings
+    from graspdata.release.stage import (
+        FILTER_TABLE,
+        SPLITS_TABLE,
+        dataset_dir,
+        with_recorded_settings,
+    )
 
-    config = effective_config(config)
+    config = with_recorded_settings(workdir, config)
     path = dataset_dir(workdir) / (FILTER_TABLE if stage == "filter" else SPLITS_TABLE)
     if not path.is_file():
         return StageStatus(stage, "pending", pending=1, detail=f"no {path.name} yet")

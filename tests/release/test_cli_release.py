@@ -38,7 +38,11 @@ def test_filter_split_release_check_export_import_diff(workdir, tmp_path):
     assert filtered.exit_code == 0, filtered.output
     assert "kept 2 of 4 objects" in filtered.output
     assert "too_few_successes" in filtered.output and "mesh_round_ball" in filtered.output
-    as_json = json.loads(_invoke("filter", "-w", str(work), "--json").output)
+    sticky = json.loads(_invoke("filter", "-w", str(work), "--json").output)
+    assert len(sticky["kept"]) == 2  # the workdir keeps the last filter's settings
+    as_json = json.loads(
+        _invoke("filter", "-w", str(work), "--min-successes", "1", "--json").output
+    )
     assert as_json["kept"] == ["mesh_boxes_flat_box", "mesh_boxes_small_box", "mesh_round_can"]
 
     split = _invoke("split", "-w", str(work), "--ratios", "8:1:1", "--include-failures")
@@ -57,7 +61,10 @@ def test_filter_split_release_check_export_import_diff(workdir, tmp_path):
     assert again.exit_code == 0 and "already published, identical" in again.output
     other = tmp_path / "other.toml"
     other.write_text('[pipeline]\nname = "x"\nstages = ["release"]\n[release]\n[split]\nseed = 7\n')
-    changed = _invoke("release", *args, "-c", str(other), "--name", "cli", "--version", "0.1.0")
+    refused = _invoke("release", *args, "-c", str(other), "--name", "cli", "--version", "0.1.0")
+    assert refused.exit_code == 2 and "but the release config says" in refused.output
+    assert _invoke("split", "-w", str(work), "--seed", "7").exit_code == 0
+    changed = _invoke("release", *args, "--name", "cli", "--version", "0.1.0")
     assert changed.exit_code == 1 and "different content" in changed.output
     forced = _invoke("release", *args, "--name", "cli", "--version", "0.1.0", "--force", "0.2.0")
     assert forced.exit_code == 0, forced.output
