@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from graspdata import __version__
 from graspdata.atomic import sha256_json, write_json_atomic
 from graspdata.config import CornellStageConfig, PipelineConfig
-from graspdata.console import console
+from graspdata.console import console, styled
 from graspdata.executors import Executor, describe_exception, make_executor
 from graspdata.hands import DEFAULT_HAND
 from graspdata.objects.stage import ObjectStageSummary, build_objects
@@ -317,5 +317,5 @@ def _spinner(stage: str, enabled: bool) -> Iterator[None]:
     if not enabled:
         yield
         return
-    with console.status(f"[bold]{stage}[/] …"):
+    with console.status(styled(stage, "bold", " …")):
         yield

@@ -99,3 +99,13 @@ def test_run_with_a_config_file(tmp_path, meshes):
     result = _invoke("run", str(bad), "-w", str(tmp_path / "w"))
     assert result.exit_code == 2
     assert "bad.toml: pipeline.surprise: unknown key" in result.output
+
+
+def test_error_messages_keep_their_square_brackets(tmp_path):
+    """A config section in a message (``[release]``) is text, not rich markup."""
+    config = tmp_path / "nosection.toml"
+    config.write_text('[pipeline]\nname = "x"\nstages = ["release"]\n')
+    result = _invoke("run", str(config), "-w", str(tmp_path / "w"))
+    assert result.exit_code == 2
+    assert "stage 'release' is listed but has no [release] section" in result.output
+

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from graspdata.console import console, out
+from graspdata.console import console, out, styled
 
 if TYPE_CHECKING:
     from graspdata.executors import Executor
@@ -87,5 +87,5 @@ def configure_logging(verbosity: int) -> None:
 
 def fail(message: str, code: int = 1) -> typer.Exit:
     """Print a one-line error and return the Exit to raise."""
-    console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    console.print(styled("error:", "bold red", f" {message}"), highlight=False, soft_wrap=True)
     return typer.Exit(code)

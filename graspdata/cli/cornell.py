@@ -12,6 +12,7 @@ from PIL import Image, ImageDraw
 from rich.table import Table
 
 from graspdata.cli.common import State, console, fail, out
+from graspdata.console import styled
 
 if TYPE_CHECKING:  # the heavy modules are imported inside the commands
     from graspdata.cornell.benchmarks import ImageRecord, ShapeMap, SplitBenchmark
@@ -93,10 +94,10 @@ def _build_one(
     try:
         result = build_benchmark(name, cornell, seed, shape_map, train_fraction, images)
     except MissingLabelsError as error:
-        console.print(f"[yellow]{name}: not built[/]: {error}", highlight=False)
+        console.print(styled(f"{name}: not built", "yellow", f": {error}"), highlight=False)
         return f"{name} needs z.txt"
     except BenchmarkError as error:
-        console.print(f"[yellow]{name}: not built[/]: {error}", highlight=False)
+        console.print(styled(f"{name}: not built", "yellow", f": {error}"), highlight=False)
         return str(error)
     target = write_benchmark(result, cornell, out_dir)
     _print_summary(result, target)
@@ -137,13 +138,17 @@ def _print_summary(result: SplitBenchmark, target: Path) -> None:
     if unmapped:
         listed = ", ".join(f"{c} ({n})" for c, n in unmapped.items())
         console.print(
-            f"[yellow]{benchmark.name}: categories not in the shape map[/] (images left out; "
-            f"add them with --shape-map): {listed}",
+            styled(
+                f"{benchmark.name}: categories not in the shape map",
+                "yellow",
+                f" (images left out; add them with --shape-map): {listed}",
+            ),
             highlight=False,
         )
     for key in ("empty_tasks", "fewer_objects_than_tasks"):
         if key in benchmark.notes:
-            console.print(f"[yellow]{benchmark.name}: {key}[/]: {benchmark.notes[key]}")
+            note = f": {benchmark.notes[key]}"
+            console.print(styled(f"{benchmark.name}: {key}", "yellow", note), highlight=False)
 
 
 @app.command()
@@ -176,13 +181,15 @@ def synth(
     )
     if summary.images_written < summary.images_requested:
         console.print(
-            f"[yellow]{summary.images_requested} images requested, "
-            f"{summary.images_written} written[/]",
+            styled(
+                f"{summary.images_requested} images requested, {summary.images_written} written",
+                "yellow",
+            ),
             highlight=False,
         )
     if summary.ungraspable:
         console.print(
-            "[yellow]no graspable pose[/] (left out): " + ", ".join(summary.ungraspable),
+            styled("no graspable pose", "yellow", " (left out): " + ", ".join(summary.ungraspable)),
             highlight=False,
         )
     if manifest["categories_without_shape"]:
