@@ -64,6 +64,13 @@ class ProcessingConfig(StrictModel):
     fragment_volume_fraction: float = Field(
         0.02, ge=0.0, lt=0.5, description="bodies smaller than this share are dropped as debris"
     )
+    min_hull_volume_fraction: float = Field(
+        0.02,
+        ge=0.0,
+        lt=1.0,
+        description="a built object must fill at least this share of its source's convex "
+        "hull (catches slivers and shells left by a failed repair)",
+    )
     remesh_resolution: int = Field(
         96, ge=16, le=512, description="voxels along the largest extent for a robust remesh"
     )
@@ -79,6 +86,17 @@ class ObjectSetConfig(StrictModel):
     seed: int | None = Field(None, ge=0, description="defaults to the pipeline seed")
     cells: list[str] | None = Field(None, description="egad-like: grid cells such as A0, G6")
     mass_kg: float | None = Field(None, gt=0.0, description="same mass for every object")
+    scale: float | None = Field(
+        None,
+        gt=0.0,
+        description="multiply the file's coordinates by this to get metres (overrides "
+        "processing.units), e.g. a ShapeNet/ACRONYM object's scale",
+    )
+    scales: Path | None = Field(
+        None,
+        description="a CSV (name,scale) or JSON ({name: scale}) file of per-file scales; "
+        "a name is an object's name, its file's path relative to the folder, or its id",
+    )
 
     @model_validator(mode="after")
     def _check_source_arguments(self) -> ObjectSetConfig:
@@ -86,6 +104,8 @@ class ObjectSetConfig(StrictModel):
             raise ValueError(f"source {self.source!r} needs a path")
         if self.source in PROCEDURAL_SOURCES and self.path is not None:
             raise ValueError(f"source {self.source!r} is procedural and takes no path")
+        if self.source in PROCEDURAL_SOURCES and (self.scale or self.scales):
+            raise ValueError(f"source {self.source!r} is procedural: it is built in metres")
         if self.cells is not None and self.source != "egad-like":
             raise ValueError("cells applies to the egad-like source only")
         return self
@@ -513,16 +533,21 @@ def parse_config(
     except ValidationError as error:
         raise ConfigError(f"{origin}: {_first_error(error)}") from None
     if base_dir is not None and config.objects is not None:
-        sets = [
-            s.model_copy(update={"path": (base_dir / s.path).resolve()})
-            if s.path is not None and not s.path.is_absolute()
-            else s
-            for s in config.objects.sets
-        ]
+        sets = [_resolve_set_paths(s, base_dir) for s in config.objects.sets]
         config = config.model_copy(
             update={"objects": config.objects.model_copy(update={"sets": sets})}
         )
     return config
+
+
+def _resolve_set_paths(set_config: ObjectSetConfig, base_dir: Path) -> ObjectSetConfig:
+    """``path`` and ``scales`` of a set, relative to the config file's folder."""
+    update = {
+        key: (base_dir / value).resolve()
+        for key in ("path", "scales")
+        if (value := getattr(set_config, key)) is not None and not value.is_absolute()
+    }
+    return set_config.model_copy(update=update) if update else set_config
 
 
 def load_config(path: Path) -> PipelineConfig:

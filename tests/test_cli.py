@@ -109,3 +109,26 @@ def test_error_messages_keep_their_square_brackets(tmp_path):
     assert result.exit_code == 2
     assert "stage 'release' is listed but has no [release] section" in result.output
 
+
+def test_scales_of_a_folder_reach_the_objects(tmp_path):
+    """``objects build mesh-dir --scales`` sizes each file by its own scale."""
+    root = tmp_path / "meshes"
+    write_mesh(root / "mug" / "model.obj", box_mesh((1.0, 1.0, 2.0)))
+    write_mesh(root / "plate.stl", box_mesh((1.0, 1.0, 0.1)))
+    scales = tmp_path / "scales.csv"
+    scales.write_text("name,scale\nmug/model.obj,0.05\nplate,0.2\n")
+    args = ["objects", "build", "mesh-dir", str(root), "-w", str(tmp_path / "w")]
+    result = _invoke(*args, "--scales", str(scales), "--points", "64")
+    assert result.exit_code == 0, result.output
+    listed = [
+        json.loads(line)
+        for line in _invoke(
+            "objects", "list", "-w", str(tmp_path / "w"), "--json"
+        ).output.splitlines()
+    ]
+    extents = {r["name"]: np.round(r["extents_m"], 6).tolist() for r in listed}
+    assert extents == {"mug/model": [0.05, 0.05, 0.1], "plate": [0.2, 0.2, 0.02]}
+    assert {r["name"]: r["scale"] for r in listed} == {"mug/model": 0.05, "plate": 0.2}
+    scales.write_text("name,scale\nmugg,0.05\n")
+    typo = _invoke(*args, "--scales", str(scales))
+    assert typo.exit_code == 2 and "1 name(s) match no mesh: mugg" in typo.output

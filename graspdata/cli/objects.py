@@ -37,6 +37,16 @@ def build(
         None, "--cells", help="egad-like evaluation cells, comma-separated (e.g. A0,C3,G6)."
     ),
     units: str = typer.Option("auto", "--units", help="Source units: auto, m, cm or mm."),
+    scale: float | None = typer.Option(
+        None,
+        "--scale",
+        help="Multiply every file's coordinates by this to get metres (overrides --units).",
+    ),
+    scales: Path | None = typer.Option(
+        None,
+        "--scales",
+        help="CSV (name,scale) or JSON {name: scale} of per-file scales (ShapeNet, ACRONYM).",
+    ),
     density: float = typer.Option(500.0, "--density", help="kg/m3 when no mass is known."),
     points: int = typer.Option(2048, "--points", min=16, help="Surface points per object."),
     sampling: str = typer.Option("farthest", "--sampling", help="uniform or farthest."),
@@ -58,6 +68,8 @@ def build(
                     **({"path": str(path)} if path is not None else {}),
                     **({"count": count} if count is not None else {}),
                     **({"cells": cells.split(",")} if cells else {}),
+                    **({"scale": scale} if scale is not None else {}),
+                    **({"scales": str(scales)} if scales is not None else {}),
                     "seed": seed,
                 }
             ],

@@ -113,3 +113,73 @@ def enumerate_mesh_dir(root: Path) -> list[ObjectSource]:
             )
         )
     return sources
+
+
+def read_scales(path: Path) -> dict[str, float]:
+    """Per-file scales from a CSV (``name,scale`` header) or a JSON object ``{name: scale}``.
+
+    Each scale multiplies a file's coordinates into metres (ShapeNet and ACRONYM give one
+    per object). Raises ``ValueError`` naming the file and the bad entry.
+    """
+    import csv
+    import json
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ValueError(f"scales file {path}: {error.strerror or error}") from None
+    if path.suffix.lower() == ".json":
+        try:
+            entries = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise ValueError(f"scales file {path}: not valid JSON ({error})") from None
+        if not isinstance(entries, dict):
+            raise ValueError(f"scales file {path}: expected an object {{name: scale}}")
+        pairs = list(entries.items())
+    else:
+        rows = list(csv.DictReader(text.splitlines()))
+        if rows and not {"name", "scale"} <= set(rows[0]):
+            raise ValueError(f"scales file {path}: needs the columns name,scale")
+        pairs = [(row["name"], row["scale"]) for row in rows]
+    scales: dict[str, float] = {}
+    for name, value in pairs:
+        try:
+            scale = float(value)
+        except (TypeError, ValueError):
+            scale = float("nan")
+        if not scale > 0 or scale == float("inf"):
+            raise ValueError(f"scales file {path}: {name!r} has no positive scale ({value!r})")
+        scales[str(name).strip()] = scale
+    return scales
+
+
+def apply_scales(
+    sources: list[ObjectSource], root: Path, scales: dict[str, float], origin: str
+) -> list[ObjectSource]:
+    """``sources`` with the scale of each one the table names.
+
+    A source is named by its ``name``, its file's path relative to ``root`` (with or
+    without the suffix) or its ``object_id``. A name that matches no source is an
+    error: a typo would otherwise leave an object at the wrong size.
+    """
+    from dataclasses import replace
+
+    used: set[str] = set()
+    scaled = []
+    for source in sources:
+        keys = [source.name, source.object_id]
+        file = Path(source.source_path)
+        if file.is_relative_to(root):
+            relative = file.relative_to(root)
+            keys += [relative.as_posix(), relative.with_suffix("").as_posix()]
+        match = next((k for k in keys if k in scales), None)
+        if match is not None:
+            used.add(match)
+            source = replace(source, scale=scales[match])
+        scaled.append(source)
+    unknown = sorted(set(scales) - used)
+    if unknown:
+        shown = ", ".join(unknown[:5]) + (" …" if len(unknown) > 5 else "")
+        raise ValueError(f"scales file {origin}: {len(unknown)} name(s) match no mesh: {shown}")
+    return scaled

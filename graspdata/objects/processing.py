@@ -28,7 +28,9 @@ from graspdata.objects.repair import MeshRejected, validate_and_repair
 from graspdata.objects.sources import ObjectSource, read_raw_mesh
 
 # Bump when processing changes its output for the same input: invalidates caches.
-PROCESSING_VERSION = 1
+# 2: vertices merged by position (textured OBJ seams), closing zero-area faces kept,
+# checks against the source, given scales.
+PROCESSING_VERSION = 2
 META_NAME = "meta.json"
 CLOUD_NAME = "cloud.npz"
 
@@ -59,6 +61,7 @@ def cache_key(source: ObjectSource, source_sha256: str, config: ProcessingConfig
             "object_id": source.object_id,
             "source_sha256": source_sha256,
             "mass_kg": source.mass_kg,
+            "scale": source.scale,
             "processing": config.model_dump(mode="json"),
         }
     )
@@ -107,7 +110,14 @@ def _mass_properties(
     volume = float(mesh.volume)
     density = source.mass_kg / volume if source.mass_kg else config.density_kg_m3
     mesh.density = density
-    return density * volume, density, np.asarray(mesh.moment_inertia, dtype=np.float64)
+    inertia = np.asarray(mesh.moment_inertia, dtype=np.float64)
+    eigenvalues = np.linalg.eigvalsh(inertia) if np.isfinite(inertia).all() else [np.nan]
+    if not np.all(np.isfinite(eigenvalues)) or min(eigenvalues) <= 0.0:
+        raise MeshRejected(
+            "inertia is not positive definite (the mesh is not a closed solid): "
+            f"eigenvalues {', '.join(f'{e:.3g}' for e in eigenvalues)} kg m2"
+        )
+    return density * volume, density, inertia
 
 
 def _write_object_folder(
@@ -147,7 +157,7 @@ def _build(job: ObjectJob, record: dict[str, Any], data: bytes, file_type: str) 
     config = job.processing
     seconds: dict[str, float] = {}
     start = time.perf_counter()
-    repaired = validate_and_repair(RawMesh(data, file_type), config)
+    repaired = validate_and_repair(RawMesh(data, file_type), config, job.source.scale)
     mesh = repaired.mesh
     mesh.apply_translation(-mesh.center_mass)  # canonical frame: origin at the centre of mass
     mass_kg, density, inertia = _mass_properties(mesh, job.source, config)

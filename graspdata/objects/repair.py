@@ -19,6 +19,10 @@ from graspdata.config import ProcessingConfig
 from graspdata.objects.sources import RawMesh
 
 UNIT_SCALES_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+# A source with at most this share of open edges has small holes: its signed volume is
+# a fair estimate of what it encloses, and a remesh far below it lost the interior.
+NEARLY_CLOSED_EDGE_SHARE = 0.01
+HOLLOW_REMESH_FRACTION = 0.5
 
 
 class MeshRejected(ValueError):
@@ -51,7 +55,9 @@ def parse_mesh(raw: RawMesh) -> trimesh.Trimesh:
         raise MeshRejected(f"cannot parse as {raw.file_type}: {type(exc).__name__}") from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshRejected(f"cannot parse as {raw.file_type}: no triangle geometry")
-    return loaded
+    # Geometry only: texture coordinates and normals are what split a textured OBJ at
+    # its UV seams (one position, several vertices), and nothing downstream uses them.
+    return trimesh.Trimesh(vertices=loaded.vertices, faces=loaded.faces, process=False)
 
 
 def _check_content(mesh: trimesh.Trimesh) -> None:
@@ -62,8 +68,17 @@ def _check_content(mesh: trimesh.Trimesh) -> None:
         raise MeshRejected(f"{int(bad.sum())} vertices with non-finite coordinates (NaN/Inf)")
 
 
-def _choose_scale(extent: float, config: ProcessingConfig) -> tuple[float, str | None]:
-    """Scale to metres: the configured unit, or 'auto' (mm, then cm, when metres are absurd)."""
+def _choose_scale(
+    extent: float, config: ProcessingConfig, given_scale: float | None
+) -> tuple[float, str | None]:
+    """Scale to metres: a given scale, the configured unit, or 'auto'.
+
+    ``auto`` reads metres, then mm, then cm, whichever gives a plausible size. A given
+    scale (a set's ``scale`` or a per-file entry of its ``scales`` table, as ShapeNet
+    and ACRONYM carry one per object) wins over the units rule.
+    """
+    if given_scale is not None:
+        return given_scale, (None if given_scale == 1.0 else f"scale: x{given_scale:g} (given)")
     if config.units != "auto":
         scale = UNIT_SCALES_M[config.units]
         return scale, (None if scale == 1.0 else f"units: {config.units} -> m")
@@ -76,26 +91,39 @@ def _choose_scale(extent: float, config: ProcessingConfig) -> tuple[float, str |
     return 1.0, None
 
 
-def _apply_units(mesh: trimesh.Trimesh, config: ProcessingConfig) -> tuple[float, str | None]:
+def _apply_units(
+    mesh: trimesh.Trimesh, config: ProcessingConfig, given_scale: float | None
+) -> tuple[float, str | None]:
     extent = float(np.max(mesh.extents))
-    scale, note = _choose_scale(extent, config)
+    scale, note = _choose_scale(extent, config, given_scale)
     if scale != 1.0:
         mesh.apply_scale(scale)
     extent_m = extent * scale
     if not config.min_extent_m <= extent_m <= config.max_extent_m:
+        applied = f" after x{scale:g}" if scale != 1.0 else ""
         raise MeshRejected(
-            f"absurd scale: largest extent {extent_m:.4g} m outside "
-            f"[{config.min_extent_m}, {config.max_extent_m}] m"
+            f"absurd scale: largest extent {extent_m:.4g} m{applied} outside "
+            f"[{config.min_extent_m}, {config.max_extent_m}] m (set the units or a scale)"
         )
     return scale, note
 
 
 def _clean_topology(mesh: trimesh.Trimesh) -> str | None:
-    """Merge duplicate vertices, drop degenerate and duplicate faces."""
+    """Merge vertices by position, drop duplicate and collapsed faces.
+
+    A zero-area face whose corners are distinct (a sliver at a T-junction) is dropped
+    only when the surface is open anyway: in a closed STL such a face is what closes
+    the seam, and dropping it would open the mesh and send it to the voxel remesh.
+    """
     faces_before = len(mesh.faces)
-    mesh.merge_vertices()
-    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)
     mesh.update_faces(mesh.unique_faces())
+    faces = np.asarray(mesh.faces)
+    collapsed = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2])
+    collapsed |= faces[:, 0] == faces[:, 2]
+    mesh.update_faces(~collapsed)
+    if not mesh.is_watertight:
+        mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()
     removed = faces_before - len(mesh.faces)
     if len(mesh.faces) < 4:
@@ -103,12 +131,26 @@ def _clean_topology(mesh: trimesh.Trimesh) -> str | None:
     return f"removed {removed} degenerate/duplicate faces" if removed else None
 
 
-def _body_size(body: trimesh.Trimesh) -> float:
-    """Size used to compare bodies: volume when closed, else hull volume."""
+def _body_share(bodies: list[trimesh.Trimesh]) -> np.ndarray:
+    """Each body's share of the whole: the larger of its volume and surface-area shares.
+
+    Volume alone misjudges open pieces (a flat face of a box split off at a seam has no
+    hull volume but a sixth of the area); a body is debris only when it is small by both.
+    """
+    volumes = np.array([_body_volume(b) for b in bodies])
+    areas = np.array([float(b.area) for b in bodies])
+    volume_share = volumes / max(float(volumes.sum()), 1e-30)
+    area_share = areas / max(float(areas.sum()), 1e-30)
+    return np.maximum(volume_share, area_share)
+
+
+def _body_volume(body: trimesh.Trimesh) -> float:
+    """Volume when closed, else hull volume (0 for flat debris)."""
     if body.is_watertight and body.volume > 0:
         return float(body.volume)
     try:
-        return float(body.convex_hull.volume)
+        with np.errstate(invalid="ignore", divide="ignore"):  # a flat piece's hull
+            return float(body.convex_hull.volume)
     except Exception:  # noqa: BLE001 - flat debris has no hull volume
         return 0.0
 
@@ -120,19 +162,18 @@ def _single_body(
     bodies = mesh.split(only_watertight=False)
     if len(bodies) <= 1:
         return mesh, None
-    sizes = np.array([_body_size(b) for b in bodies])
-    shares = sizes / max(float(sizes.sum()), 1e-30)
+    shares = _body_share(bodies)
     substantial = np.flatnonzero(shares >= config.fragment_volume_fraction)
     if len(substantial) > 1:
         listed = ", ".join(f"{100 * s:.0f}%" for s in sorted(shares[substantial], reverse=True))
-        raise MeshRejected(f"{len(substantial)} disjoint bodies (volume shares {listed})")
-    kept = bodies[int(np.argmax(sizes))]
+        raise MeshRejected(f"{len(substantial)} disjoint bodies (shares {listed})")
+    kept = bodies[int(np.argmax(shares))]
     return kept, f"dropped {len(bodies) - 1} small disjoint fragment(s)"
 
 
 def _remesh(mesh: trimesh.Trimesh, config: ProcessingConfig) -> trimesh.Trimesh:
     """Robust remesh: voxelise, fill the interior, marching cubes, light smoothing."""
-    pitch = float(np.max(mesh.extents)) / config.remesh_resolution
+    pitch = _remesh_pitch(mesh, config)
     grid = mesh.voxelized(pitch).fill()
     remeshed = grid.marching_cubes
     remeshed.apply_transform(grid.transform)
@@ -143,21 +184,40 @@ def _remesh(mesh: trimesh.Trimesh, config: ProcessingConfig) -> trimesh.Trimesh:
     return max(bodies, key=lambda b: b.volume)
 
 
+def _remesh_pitch(mesh: trimesh.Trimesh, config: ProcessingConfig) -> float:
+    """Voxel size (m) of the remesh: the largest extent over ``remesh_resolution``."""
+    return float(np.max(mesh.extents)) / config.remesh_resolution
+
+
+def _open_edge_count(mesh: trimesh.Trimesh) -> int:
+    return len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+
+
 def _make_watertight(
     mesh: trimesh.Trimesh, config: ProcessingConfig
-) -> tuple[trimesh.Trimesh, str | None]:
+) -> tuple[trimesh.Trimesh, str | None, float | None]:
+    """The closed mesh, a note, and the voxel pitch (m) when it had to be remeshed."""
     if mesh.is_watertight:
-        return mesh, None
-    open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+        return mesh, None, None
+    open_edges = _open_edge_count(mesh)
+    nearly_closed = open_edges <= NEARLY_CLOSED_EDGE_SHARE * len(mesh.edges_unique)
+    enclosed_m3 = abs(float(mesh.volume))  # meaningful only when the holes are small
     trimesh.repair.fill_holes(mesh)
     if mesh.is_watertight:
-        return mesh, f"filled holes ({open_edges} open edges)"
-    left = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+        return mesh, f"filled holes ({open_edges} open edges)", None
+    left = _open_edge_count(mesh)
+    pitch = _remesh_pitch(mesh, config)
     remeshed = _remesh(mesh, config)
-    pitch_mm = 1000 * float(np.max(mesh.extents)) / config.remesh_resolution
-    return remeshed, (
-        f"remeshed through a {pitch_mm:.2g} mm voxel grid "
-        f"(hole filling left {left} of {open_edges} open edges)"
+    if nearly_closed and remeshed.volume < HOLLOW_REMESH_FRACTION * enclosed_m3:
+        raise MeshRejected(
+            f"the voxel remesh lost the interior: {_cm3(remeshed.volume)} of the "
+            f"{_cm3(enclosed_m3)} the nearly closed source encloses (a hollow shell)"
+        )
+    return (
+        remeshed,
+        f"remeshed through a {1000 * pitch:.2g} mm voxel grid "
+        f"(hole filling left {left} of {open_edges} open edges)",
+        pitch,
     )
 
 
@@ -170,15 +230,70 @@ def _orient_outward(mesh: trimesh.Trimesh) -> str | None:
     return None
 
 
-def validate_and_repair(raw: RawMesh, config: ProcessingConfig) -> RepairedMesh:
-    """Turn raw bytes into a watertight single-body mesh in metres, or reject it."""
+def _cm(values: np.ndarray) -> str:
+    return " x ".join(f"{100 * v:.3g}" for v in values) + " cm"
+
+
+def _cm3(volume_m3: float) -> str:
+    return f"{1e6 * volume_m3:.3g} cm3"
+
+
+def check_against_source(
+    built: trimesh.Trimesh,
+    source: trimesh.Trimesh,
+    remesh_pitch_m: float | None,
+    config: ProcessingConfig,
+) -> None:
+    """Reject a built mesh that is not the object its source describes.
+
+    ``source`` is the source body in metres, before any hole filling or remesh. The
+    built mesh must have the source's extents (exactly, or within two voxels and 1 %
+    after a remesh), be one closed body, and fill a plausible share of the source's
+    convex hull: a sliver or a shell that survived repair is caught here, with a
+    reason, before it reaches MuJoCo.
+    """
+    bodies = len(built.split(only_watertight=False))
+    if bodies != 1:
+        raise MeshRejected(f"{bodies} bodies left after repair")
+    source_extents = np.asarray(source.extents)
+    built_extents = np.asarray(built.extents)
+    largest = float(source_extents.max())
+    if remesh_pitch_m is None:
+        tolerance = 1e-6 * largest
+    else:
+        tolerance = 2.0 * remesh_pitch_m + 0.01 * largest
+    if np.any(np.abs(built_extents - source_extents) > tolerance):
+        raise MeshRejected(
+            f"built extents {_cm(built_extents)} differ from the source's {_cm(source_extents)}"
+        )
+    try:
+        hull_m3 = float(source.convex_hull.volume)
+    except Exception:  # noqa: BLE001 - a flat source has no hull
+        hull_m3 = 0.0
+    fraction = float(built.volume) / hull_m3 if hull_m3 > 0 else 0.0
+    if fraction < config.min_hull_volume_fraction:
+        raise MeshRejected(
+            f"built volume {_cm3(built.volume)} is {100 * fraction:.2g} % of the source's "
+            f"convex hull ({_cm3(hull_m3)}); below {100 * config.min_hull_volume_fraction:g} %"
+        )
+
+
+def validate_and_repair(
+    raw: RawMesh, config: ProcessingConfig, scale: float | None = None
+) -> RepairedMesh:
+    """Turn raw bytes into a watertight single-body mesh in metres, or reject it.
+
+    ``scale`` (source units to metres) overrides ``config.units`` when given.
+    """
     mesh = parse_mesh(raw)
     _check_content(mesh)
-    scale, units_note = _apply_units(mesh, config)
+    applied_scale, units_note = _apply_units(mesh, config, scale)
     notes = [units_note, _clean_topology(mesh)]
     mesh, body_note = _single_body(mesh, config)
-    mesh, hole_note = _make_watertight(mesh, config)
+    source = mesh.copy()
+    mesh, hole_note, pitch = _make_watertight(mesh, config)
     notes += [body_note, hole_note, _orient_outward(mesh)]
     if not mesh.is_watertight:
         raise MeshRejected("could not be made watertight")
-    return RepairedMesh(mesh=mesh, scale=scale, notes=[n for n in notes if n])
+    check_against_source(mesh, source, pitch, config)
+    return RepairedMesh(mesh=mesh, scale=applied_scale, notes=[n for n in notes if n])

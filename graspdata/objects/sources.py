@@ -36,7 +36,8 @@ class ObjectSource:
     ``object_id`` is the stable key used by every later stage; ``name`` is the
     human-readable name (for procedural sources the two are equal, e.g.
     ``ycbl_025_mug_03``). ``params`` must be JSON-able: it is hashed for the
-    cache and stored with the object so the mesh can be regenerated.
+    cache and stored with the object so the mesh can be regenerated. ``scale``, when
+    given, turns the file's coordinates into metres instead of the units rule.
     """
 
     object_id: str
@@ -48,6 +49,7 @@ class ObjectSource:
     params: Mapping[str, Any] = field(default_factory=dict)
     mass_kg: float | None = None
     file_type: str | None = None
+    scale: float | None = None
 
     @property
     def is_procedural(self) -> bool:

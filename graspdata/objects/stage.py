@@ -55,10 +55,18 @@ def enumerate_set(set_config: ObjectSetConfig, seed: int) -> list[ObjectSource]:
         sources = folders.enumerate_egad_dir(set_config.path)
     else:
         sources = folders.enumerate_mesh_dir(set_config.path)
-    if set_config.count is not None and set_config.source not in ("ycb-like", "egad-like"):
-        sources = sources[: set_config.count]
     if set_config.mass_kg is not None:
         sources = [_with_mass(s, set_config.mass_kg) for s in sources]
+    if set_config.scale is not None:
+        sources = [replace(s, scale=set_config.scale) for s in sources]
+    if set_config.scales is not None:
+        assert set_config.path is not None  # scales are for folder sources (config checks)
+        table = folders.read_scales(set_config.scales)
+        sources = folders.apply_scales(
+            sources, Path(set_config.path), table, str(set_config.scales)
+        )
+    if set_config.count is not None and set_config.source not in ("ycb-like", "egad-like"):
+        sources = sources[: set_config.count]
     return sources
 
 
