@@ -171,10 +171,34 @@ def _single_body(
     return kept, f"dropped {len(bodies) - 1} small disjoint fragment(s)"
 
 
-def _remesh(mesh: trimesh.Trimesh, config: ProcessingConfig) -> trimesh.Trimesh:
-    """Robust remesh: voxelise, fill the interior, marching cubes, light smoothing."""
+def _remesh(
+    mesh: trimesh.Trimesh, config: ProcessingConfig, enclosed_m3: float | None = None
+) -> tuple[trimesh.Trimesh, str]:
+    """Robust remesh: voxelise, fill the interior, marching cubes, light smoothing.
+
+    The interior is first the voxels the surface shell encloses. When the source is
+    nearly closed (``enclosed_m3``, its signed volume) and that fill kept less than half
+    of it, a hole let the fill leak out; the interior is then decided by ray parity
+    along the grid lines of all three axes instead (see ``_parity_inside``).
+    """
     pitch = _remesh_pitch(mesh, config)
-    grid = mesh.voxelized(pitch).fill()
+    surface = mesh.voxelized(pitch)
+    remeshed = _surface_of(surface.copy().fill())
+    how = "filled"
+    if enclosed_m3 is not None and remeshed.volume < HOLLOW_REMESH_FRACTION * enclosed_m3:
+        inside = surface.matrix | _parity_inside(mesh, surface)
+        remeshed = _surface_of(trimesh.voxel.VoxelGrid(inside, surface.transform))
+        how = "filled by ray parity"
+        if remeshed.volume < HOLLOW_REMESH_FRACTION * enclosed_m3:
+            raise MeshRejected(
+                f"the voxel remesh lost the interior: {_cm3(remeshed.volume)} of the "
+                f"{_cm3(enclosed_m3)} the nearly closed source encloses (a hollow shell)"
+            )
+    return remeshed, how
+
+
+def _surface_of(grid: trimesh.voxel.VoxelGrid) -> trimesh.Trimesh:
+    """The largest closed surface of a filled voxel grid, lightly smoothed."""
     remeshed = grid.marching_cubes
     remeshed.apply_transform(grid.transform)
     trimesh.smoothing.filter_taubin(remeshed, iterations=5)
@@ -182,6 +206,45 @@ def _remesh(mesh: trimesh.Trimesh, config: ProcessingConfig) -> trimesh.Trimesh:
     if not bodies:
         raise MeshRejected("not watertight and the voxel remesh produced no closed surface")
     return max(bodies, key=lambda b: b.volume)
+
+
+def _parity_inside(mesh: trimesh.Trimesh, grid: trimesh.voxel.VoxelGrid) -> np.ndarray:
+    """Voxel centres of ``grid`` inside ``mesh`` by ray parity, robust to small holes.
+
+    Along each axis one ray per grid line counts the surface crossings before each
+    voxel centre: an odd count is inside. A line with an odd total passed through a
+    hole and casts no vote; a voxel is inside when most of the lines through it that
+    vote say so (Nooruddin and Turk's parity count over several directions).
+    """
+    shape = np.array(grid.matrix.shape)
+    pitch = float(grid.transform[0, 0])
+    origin = np.asarray(grid.transform[:3, 3], dtype=np.float64)
+    votes = np.zeros(shape, dtype=np.int8)
+    votes_inside = np.zeros(shape, dtype=np.int8)
+    for axis in range(3):
+        across = [a for a in range(3) if a != axis]
+        first, second = np.meshgrid(
+            np.arange(shape[across[0]]), np.arange(shape[across[1]]), indexing="ij"
+        )
+        origins = np.empty((first.size, 3))
+        for column, index in zip(across, (first, second), strict=True):
+            # off the grid's exact lines, so a ray never runs along a CAD edge
+            origins[:, column] = origin[column] + pitch * (index.ravel() + 0.0137)
+        origins[:, axis] = origin[axis] - 2.0 * pitch
+        directions = np.zeros_like(origins)
+        directions[:, axis] = 1.0
+        hits, rays, _ = mesh.ray.intersects_location(origins, directions, multiple_hits=True)
+        steps = np.ceil((hits[:, axis] - origin[axis]) / pitch).astype(np.int64)
+        counts = np.zeros((len(origins), shape[axis] + 1), dtype=np.int32)
+        np.add.at(counts, (rays, np.clip(steps, 0, shape[axis])), 1)
+        crossings = np.cumsum(counts, axis=1)[:, : shape[axis]]
+        voting = (counts.sum(axis=1) % 2 == 0)[:, None]
+        line_shape = (shape[across[0]], shape[across[1]], shape[axis])
+        order = np.argsort([*across, axis])
+        votes += np.transpose(np.broadcast_to(voting, crossings.shape).reshape(line_shape), order)
+        inside = (crossings % 2 == 1) & voting
+        votes_inside += np.transpose(inside.reshape(line_shape), order)
+    return (votes > 0) & (2 * votes_inside > votes)
 
 
 def _remesh_pitch(mesh: trimesh.Trimesh, config: ProcessingConfig) -> float:
@@ -207,15 +270,10 @@ def _make_watertight(
         return mesh, f"filled holes ({open_edges} open edges)", None
     left = _open_edge_count(mesh)
     pitch = _remesh_pitch(mesh, config)
-    remeshed = _remesh(mesh, config)
-    if nearly_closed and remeshed.volume < HOLLOW_REMESH_FRACTION * enclosed_m3:
-        raise MeshRejected(
-            f"the voxel remesh lost the interior: {_cm3(remeshed.volume)} of the "
-            f"{_cm3(enclosed_m3)} the nearly closed source encloses (a hollow shell)"
-        )
+    remeshed, how = _remesh(mesh, config, enclosed_m3 if nearly_closed else None)
     return (
         remeshed,
-        f"remeshed through a {1000 * pitch:.2g} mm voxel grid "
+        f"remeshed through a {1000 * pitch:.2g} mm voxel grid, {how} "
         f"(hole filling left {left} of {open_edges} open edges)",
         pitch,
     )

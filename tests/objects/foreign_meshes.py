@@ -6,6 +6,8 @@
   surface at every UV seam, as it split real YCB and simulator meshes.
 - ``t_junction_stl``: a closed box whose top face meets an edge at its midpoint; a
   zero-area triangle along that edge is what closes the surface, as in exported STLs.
+- ``pierced_sphere``: a closed sphere with one small many-sided hole, which hole filling
+  cannot close and through which a plain voxel fill leaks (it left a real bottle hollow).
 - ``open_shapenet_like``: a table-like model with its legs' bottoms open, in
   ShapeNet's unit-diagonal frame, so it needs a per-file scale.
 """
@@ -90,3 +92,12 @@ def open_shapenet_like() -> trimesh.Trimesh:
     model.remove_unreferenced_vertices()
     model.apply_scale(1.0 / np.linalg.norm(model.extents))
     return model
+
+
+def pierced_sphere(radius_m: float = 0.04) -> trimesh.Trimesh:
+    """An icosphere without the faces around one vertex and its neighbours (a 10-edge hole)."""
+    sphere = trimesh.creation.icosphere(3, radius_m)
+    fan = sphere.vertex_faces[0]
+    ring = np.unique(sphere.faces[fan[fan >= 0]])
+    kept = ~np.isin(sphere.faces, ring).any(axis=1)
+    return trimesh.Trimesh(sphere.vertices, sphere.faces[kept], process=False)

@@ -19,6 +19,7 @@ from graspdata.objects.stage import build_objects
 from tests.conftest import write_mesh
 from tests.objects.foreign_meshes import (
     open_shapenet_like,
+    pierced_sphere,
     t_junction_box,
     t_junction_stl,
     textured_obj,
@@ -55,6 +56,16 @@ def test_a_zero_area_face_that_closes_an_stl_is_kept(tmp_path):
     assert not any("remesh" in note for note in result.notes)
     np.testing.assert_allclose(result.mesh.extents, [0.03, 0.1, 0.15], atol=1e-7)
     assert result.mesh.volume == pytest.approx(0.03 * 0.1 * 0.15, rel=1e-6)
+
+
+def test_a_nearly_closed_mesh_with_a_hole_is_remeshed_solid_not_hollow(tmp_path):
+    """The plain voxel fill leaks through the hole; ray parity keeps the interior."""
+    mesh = pierced_sphere()
+    result = _repair(write_mesh(tmp_path / "bottle.stl", mesh))
+    assert any("filled by ray parity" in note for note in result.notes), result.notes
+    solid = trimesh.creation.icosphere(3, 0.04)
+    assert result.mesh.volume == pytest.approx(solid.volume, rel=0.08)
+    assert result.mesh.contains([[0.0, 0.0, 0.0]])[0]
 
 
 def test_faces_split_apart_are_several_bodies_not_debris():
