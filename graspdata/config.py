@@ -316,7 +316,7 @@ class CornellStageConfig(StrictModel):
 class SimulateStageConfig(StrictModel):
     """The validation trial of every candidate (seed 000's MuJoCo protocol).
 
-    ``params`` overrides fields of ``graspdata.sim.scene.SimParams`` (numerics such as
+    ``params`` overrides fields of ``graspdata.trial_params.SimParams`` (numerics such as
     ``timestep_s``, ``impratio``, ``contact_solref``, and protocol durations and
     thresholds); every field, overridden or not, is stored with the trials and hashed
     into each record's ``params_sha256``.
@@ -337,7 +337,7 @@ class SimulateStageConfig(StrictModel):
         """The resolved ``SimParams`` (defaults + overrides); ValueError names a bad key."""
         from dataclasses import fields
 
-        from graspdata.sim.scene import SimParams
+        from graspdata.trial_params import SimParams
 
         known = {f.name for f in fields(SimParams)}
         unknown = sorted(set(self.params) - known)
@@ -360,7 +360,7 @@ class TactileStageConfig(StrictModel):
     objects of ``families`` (all families when unset), at most ``max_objects``.
     ``protocol`` overrides fields of ``graspdata.tactile.protocol.TactileProtocol``
     (durations, thresholds, ``image_width_px``...) and ``params`` fields of
-    ``graspdata.sim.scene.SimParams``; both are stored with the release and hashed.
+    ``graspdata.trial_params.SimParams``; both are stored with the release and hashed.
     """
 
     hand: str = "dlr_hit_2"

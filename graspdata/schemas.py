@@ -12,7 +12,6 @@ import functools
 import json
 from typing import Any
 
-import jsonschema
 import pyarrow as pa
 
 from graspdata.resources import schemas_dir
@@ -70,6 +69,8 @@ def table_problems(table: pa.Table, name: str, max_rows: int | None = None) -> l
                 problems.append(f"column {field.name!r}: type {actual} != {field.type}")
             if not field.nullable and table.column(field.name).null_count:
                 problems.append(f"column {field.name!r}: has nulls but is not nullable")
+    import jsonschema  # on use only: readers that never validate stay light
+
     validator = jsonschema.Draft202012Validator(load_schema(name))
     rows = table.to_pylist() if max_rows is None else table.slice(0, max_rows).to_pylist()
     for index, row in enumerate(rows):

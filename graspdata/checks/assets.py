@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from graspdata.checks.files import path_problem
 from graspdata.checks.report import CheckReport
 from graspdata.release import layout
 from graspdata.release.clouds import CLOUD_CHUNK_OBJECTS, cloud_chunk_shape
+from graspdata.release.paths import path_problem
 
 NORMAL_NORM_TOLERANCE = 1e-3
 DATASHEET_SECTIONS = (

@@ -13,10 +13,10 @@ import numpy as np
 
 from graspdata.hands.assembly import OBJECT_BODY, OBJECT_PREFIX, hand_object_spec
 from graspdata.hands.spec import HandSpec
+from graspdata.trial_params import PREGRASP_TOLERANCE_M
 
 # Deepest hand-object overlap a pre-grasp may have (m): one value for the sampler's
 # rejection and the trial's check, so nothing the sampler accepts is rejected later.
-PREGRASP_TOLERANCE_M = 0.0005
 
 
 def _subtree_geoms(model: mujoco.MjModel, root_body_id: int) -> np.ndarray:

@@ -11,8 +11,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-import jsonschema
-
 from graspdata.atomic import sha256_file
 from graspdata.release.layout import MANIFEST, MANIFEST_SCHEMA
 from graspdata.schemas import load_schema
@@ -56,6 +54,8 @@ def manifest_bytes(manifest: dict[str, Any]) -> bytes:
 
 def manifest_schema_problems(manifest: Any, schema_name: str = MANIFEST_SCHEMA) -> list[str]:
     """Every way ``manifest`` breaks ``schemas/<schema_name>.schema.json``, one line each."""
+    import jsonschema  # only when a manifest is validated: keeps ``graspdata.stream`` light
+
     validator = jsonschema.Draft202012Validator(load_schema(schema_name))
     problems = []
     for error in sorted(validator.iter_errors(manifest), key=lambda e: list(e.absolute_path)):

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import jsonschema
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
@@ -44,6 +43,8 @@ def trial_path(workdir: Path, object_id: str) -> Path:
 
 def trial_params_problems(payload: Any) -> list[str]:
     """Why a ``trial_params.json`` payload is unusable: schema, then its own hash."""
+    import jsonschema  # on use only: readers that never validate stay light
+
     validator = jsonschema.Draft202012Validator(load_schema(TRIAL_PARAMS_SCHEMA))
     problems = [error.message for error in validator.iter_errors(payload)]
     if not problems and params_sha256(payload["params"]) != payload["params_sha256"]:

@@ -22,8 +22,9 @@ import mujoco
 import numpy as np
 
 from graspdata.hands.spec import HandSpec
-from graspdata.sim.scene import SimParams, build_scene
+from graspdata.sim.scene import build_scene
 from graspdata.sim.trial import FailureReason, TrialInput, TrialResult, run_trial
+from graspdata.trial_params import SimParams
 
 
 @dataclass(frozen=True)

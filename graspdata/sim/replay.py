@@ -19,7 +19,8 @@ import pyarrow.parquet as pq
 
 from graspdata.hands import get_hand
 from graspdata.hands.spec import load_hand_spec
-from graspdata.sim.stage import ObjectTrials, read_trial_params, trials_dir
+from graspdata.sim.stage import ObjectTrials, trials_dir
+from graspdata.trial_params import read_sim_params
 
 SETTLED_COLUMNS = ("wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
 
@@ -118,7 +119,7 @@ def _outcome(record: dict[str, Any]) -> dict[str, Any]:
 def replay(source: GraspSource) -> ReplayReport:
     """Simulate the recorded inputs again and compare with the record."""
     record = source.record
-    params = read_trial_params(source.params_dir)
+    params = read_sim_params(source.params_dir)
     if params.params_hash() != record["params_sha256"]:
         raise ValueError(
             f"{record['grasp_id']}: trial parameters {params.params_hash()[:12]} differ from "

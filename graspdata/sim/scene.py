@@ -5,15 +5,14 @@ The hand MJCF is the base spec; the object's ``MjSpec`` (any spec whose body
 or an object folder's ``object.xml``) is attached under the prefix ``object/``
 (``graspdata.hands.assembly``, shared with the sampler's collision checks). Every setting that
 can change a label (solver, contact softness, friction, protocol timings and
-thresholds) lives in ``SimParams`` and is written into the model here, so a trial is
+thresholds) lives in ``SimParams`` (``graspdata.trial_params``, MuJoCo-free) and is
+written into the model here, so a trial is
 fully determined by the hand version, the object, ``SimParams`` and the grasp.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -24,8 +23,10 @@ from graspdata.hands.assembly import (
     check_object_spec,
     hand_object_spec,
 )
-from graspdata.hands.collision import PREGRASP_TOLERANCE_M
 from graspdata.hands.spec import PALM_NAME, HandSpec
+from graspdata.trial_params import CONES, INTEGRATORS, SOLVERS, SimParams
+
+__all__ = ["Scene", "SimParams", "build_scene", "compile_scene"]
 
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -39,123 +40,7 @@ _SOLVERS = {
     "cg": mujoco.mjtSolver.mjSOL_CG,
     "pgs": mujoco.mjtSolver.mjSOL_PGS,
 }
-
-
-@dataclass(frozen=True)
-class SimParams:
-    """Numerical settings and protocol of a validation trial (SI units, rad).
-
-    ``params_hash`` identifies a parameter set in every record and release manifest.
-    Why each default (measurements on this project's 2-core machine, MuJoCo 4.0.1):
-
-    - ``timestep_s`` 2 ms: labels of 200 varied can grasps agreed 99-100 % with 1 ms
-      and with 4 ms; 2 ms keeps the contact time constant 0.005 s above MuJoCo's 2·dt
-      floor and the J3-J2 coupling error under 0.2 mrad (0.5 mrad at 4 ms).
-    - ``implicitfast``, elliptic cone, ``impratio`` 10: exact friction cones; impratio 10
-      stiffens friction against creep (the prototype's success on a can 0.48 -> 0.82),
-      as DexGraspBench does. Newton with MuJoCo's default iteration caps: it converges in
-      1-9 iterations here, but capping the line search at 10 changed 11 of 30 outcomes.
-    - contacts solref 0.005 / solimp 0.95 0.99 0.001: MuJoCo's defaults let a loaded
-      phalanx sink ~6.5 mm (prototype); these give 0.3-0.4 mm in a wrap grasp. Friction
-      0.8 is the published pad friction of this hand; torsional 0.005 and rolling 1e-4
-      are MuJoCo's defaults; condim 4 adds torsional friction so a pinch resists spin.
-    - pre-grasp: rejected when the hand penetrates the object deeper than
-      ``pregrasp_tolerance_m`` (0.5 mm, the sampler's collision tolerance, so a
-      candidate the sampler accepts is never rejected here).
-    - approach: up to ``approach_distance_m`` along the palm normal, stopping
-      ``approach_clearance_m`` short of first contact (a kinematic sweep in
-      ``sweep_step_m`` steps, bisected to ``sweep_resolution_m``), so closing starts
-      contact-free; a sampler puts the pre-grasp that far behind its intended palm pose.
-    - close: a cosine ramp of the position targets over ``close_duration_s``; damping caps
-      the fingers near the published 3.14 rad/s, so they arrive during the settle, which
-      ends once object and fingers are still (``stable_*``), within ``settle_*``.
-    - gravity: on for ``gravity_min_s`` at least, ``gravity_max_s`` at most, ending once still.
-    - shake: the wrist moves along the hand's approach, reference and third axis at once,
-      at ``shake_frequencies_hz`` with one peak acceleration (7 m/s², the prototype's
-      ±2 cm at 3 Hz; amplitudes 19.7, 11.1, 7.1 mm). Distinct frequencies make the
-      acceleration sweep through all directions (equal ones with phase offsets trace a
-      single plane); each axis' phase comes from the candidate's seed. Cosine ramps of
-      ``shake_ramp_s`` around ``shake_hold_s`` at full amplitude.
-    - drop: the object's pose in the hand may drift at most ``drop_translation_m`` (2 cm)
-      and ``drop_rotation_rad`` (15°) from the settled grasp (DexGraspBench: 5 cm, 15°;
-      the stricter translation keeps success labels conservative). Checked every
-      ``check_every_steps`` steps, where a failed trial stops early.
-    - no contact: the closed hand touches nothing *and* the object moved less than
-      ``no_contact_drift_m`` / ``no_contact_drift_rad`` while the fingers closed (held
-      weightless and damped, only a touch moves it: untouched objects moved exactly 0,
-      touched ones 1.2-94 mm on the bench objects). A hand that shoved the object out of
-      reach is dropped, not contact-free: judged at the last instant alone, the dt/2
-      audit swapped the two reasons in 5-7 of 50-150 trials.
-    """
-
-    # --- numerics -------------------------------------------------------------
-    timestep_s: float = 0.002
-    integrator: str = "implicitfast"
-    cone: str = "elliptic"
-    solver: str = "newton"
-    solver_iterations: int = 100
-    solver_tolerance: float = 1e-8
-    ls_iterations: int = 50
-    impratio: float = 10.0
-    noslip_iterations: int = 0
-    ccd_tolerance: float = 1e-6
-    ccd_iterations: int = 50
-    contact_solref: tuple[float, float] = (0.005, 1.0)
-    contact_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
-    friction: tuple[float, float, float] = (0.8, 0.005, 0.0001)
-    condim: int = 4
-    gravity_mps2: float = 9.81
-    # --- step 1: approach and close ---------------------------------------------
-    pregrasp_tolerance_m: float = PREGRASP_TOLERANCE_M
-    hold_damping_n_s_per_m: float = 30.0
-    hold_damping_n_m_s_per_rad: float = 0.3
-    approach_distance_m: float = 0.04
-    approach_clearance_m: float = 0.002
-    sweep_step_m: float = 0.004
-    sweep_resolution_m: float = 0.0005
-    close_duration_s: float = 0.3
-    settle_min_s: float = 0.04
-    settle_max_s: float = 0.15
-    # --- step 2: gravity ----------------------------------------------------------
-    gravity_min_s: float = 0.1
-    gravity_max_s: float = 0.3
-    # --- step 3: shake ----------------------------------------------------------------
-    shake_frequencies_hz: tuple[float, float, float] = (3.0, 4.0, 5.0)
-    shake_peak_acceleration_mps2: float = 7.0
-    shake_ramp_s: float = 0.1
-    shake_hold_s: float = 0.4
-    # --- failure and stability tests ----------------------------------------------
-    drop_translation_m: float = 0.02
-    drop_rotation_rad: float = 0.2618
-    stable_speed_mps: float = 0.01
-    stable_angular_speed_radps: float = 0.2
-    stable_joint_speed_radps: float = 0.2
-    no_contact_drift_m: float = 1e-4
-    no_contact_drift_rad: float = 1e-3
-    check_every_steps: int = 10
-
-    def __post_init__(self) -> None:
-        for name, table in (
-            ("integrator", _INTEGRATORS),
-            ("cone", _CONES),
-            ("solver", _SOLVERS),
-        ):
-            if getattr(self, name) not in table:
-                raise ValueError(f"SimParams.{name} must be one of {sorted(table)}")
-        if self.timestep_s <= 0.0 or self.check_every_steps < 1:
-            raise ValueError("SimParams needs timestep_s > 0 and check_every_steps >= 1")
-
-    def to_json(self) -> str:
-        """Canonical JSON (sorted keys, no whitespace): what ``params_hash`` digests."""
-        return json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
-
-    def params_hash(self) -> str:
-        """sha256 hex digest of ``to_json()``, stable across processes and runs."""
-        return hashlib.sha256(self.to_json().encode()).hexdigest()
-
-    def steps(self, duration_s: float) -> int:
-        """Number of physics steps covering ``duration_s`` (at least one)."""
-        return max(1, round(duration_s / self.timestep_s))
+assert (tuple(_INTEGRATORS), tuple(_CONES), tuple(_SOLVERS)) == (INTEGRATORS, CONES, SOLVERS)
 
 
 @dataclass(frozen=True, eq=False)

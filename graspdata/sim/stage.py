@@ -11,7 +11,6 @@ key; a rerun with the same inputs skips the object, so runs resume.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,13 +34,13 @@ from graspdata.sim.chunks import (
     run_chunked,
 )
 from graspdata.sim.penetration import PenetrationTarget, grasp_penetration
-from graspdata.sim.scene import Scene, SimParams, build_scene
+from graspdata.sim.scene import Scene, build_scene
 from graspdata.sim.trial import Phase, TrialInput, TrialResult, run_trial
+from graspdata.trial_params import TRIAL_PARAMS_FILE, SimParams, trial_params_payload
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
 SIM_STAGE_VERSION = 1
 SCHEMA_NAME = "trials"
-PARAMS_FILE = "trial_params.json"
 
 
 def trials_dir(workdir: Path) -> Path:
@@ -49,27 +48,11 @@ def trials_dir(workdir: Path) -> Path:
     return Path(workdir) / "trials"
 
 
-def sim_params_from_json(text: str) -> SimParams:
-    """``SimParams`` from the JSON that ``SimParams.to_json`` wrote (tuples restored)."""
-    values = json.loads(text)
-    return SimParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
-
-
 def write_trial_params(workdir: Path, params: SimParams) -> Path:
     """Store the trial parameters beside the trials (what ``params_sha256`` names)."""
-    target = trials_dir(workdir) / PARAMS_FILE
-    payload = {"params": json.loads(params.to_json()), "params_sha256": params.params_hash()}
-    write_json_atomic(target, payload)
+    target = trials_dir(workdir) / TRIAL_PARAMS_FILE
+    write_json_atomic(target, trial_params_payload(params))
     return target
-
-
-def read_trial_params(folder: Path) -> SimParams:
-    """The ``SimParams`` stored in a trials folder (checked against its hash)."""
-    payload = json.loads((Path(folder) / PARAMS_FILE).read_text())
-    params = sim_params_from_json(json.dumps(payload["params"]))
-    if params.params_hash() != payload["params_sha256"]:
-        raise ValueError(f"{Path(folder) / PARAMS_FILE}: params do not match their hash")
-    return params
 
 
 @dataclass(frozen=True)

@@ -27,10 +27,10 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from graspdata.atomic import sha256_bytes, sha256_file
-from graspdata.checks.files import manifest_paths, path_problem
 from graspdata.release import layout
 from graspdata.release.clouds import read_cloud
 from graspdata.release.manifest import manifest_schema_problems
+from graspdata.release.paths import manifest_paths, path_problem
 
 if TYPE_CHECKING:
     from graspdata.stream.datasets import ExperienceDataset

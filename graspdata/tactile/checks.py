@@ -24,9 +24,10 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from graspdata.checks.assets import check_data_card
-from graspdata.checks.files import check_listed_files, check_paths, path_problem
+from graspdata.checks.files import check_listed_files, check_paths
 from graspdata.checks.report import CheckReport
 from graspdata.release.manifest import manifest_schema_problems
+from graspdata.release.paths import path_problem
 from graspdata.release.split import expected_counts
 from graspdata.schemas import table_problems
 from graspdata.tactile import layout

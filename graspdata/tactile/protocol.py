@@ -1,7 +1,7 @@
 """Seed 002's grasp trial as numbers: every duration, speed, threshold and level mapping.
 
 ``TactileProtocol`` holds what decides a label besides the physics settings
-(``graspdata.sim.scene.SimParams``); both are stored with every release and hashed
+(``graspdata.trial_params.SimParams``); both are stored with every release and hashed
 into its ``params_sha256``. Each default and its source:
 
 - table, object put on its centre, settled ``settle_s`` (0.3 s; the seed's step 1);
@@ -48,7 +48,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from graspdata.sampling.grasp_types import GRASP_TYPES
-from graspdata.sim.scene import SimParams
+from graspdata.trial_params import SimParams
 
 # What this protocol changes in the grasp-validation trial's physics (``SimParams``), and
 # why: a lift and hold load the contacts for 3.5 s, and MuJoCo's soft friction lets a

@@ -54,13 +54,13 @@ from graspdata.release.manifest import list_files, manifest_bytes, software_vers
 from graspdata.release.split import assign_splits
 from graspdata.release.writer import ReleaseError, publish_or_confirm
 from graspdata.schemas import arrow_schema
-from graspdata.sim.scene import SimParams
 from graspdata.tactile import layout
 from graspdata.tactile.card import render_card, write_plots
 from graspdata.tactile.conditions import FillModel
 from graspdata.tactile.protocol import TactileProtocol
 from graspdata.tactile.stage import ARRAY_NAMES, TactileJob, read_shard_arrays, read_shard_table
 from graspdata.tactile.taxels import add_taxels, taxel_layout
+from graspdata.trial_params import SimParams
 
 log = logging.getLogger(__name__)
 _SPLIT_CODES = {0: "train", 2: "test"}  # assign_splits' codes: 0 train, 1 val, 2 test

@@ -29,13 +29,13 @@ from graspdata.objects.table import objects_dir, read_records
 from graspdata.progress import progress_bar
 from graspdata.sampling.stage import CACHE_KEY_METADATA, read_cache_key
 from graspdata.schemas import arrow_schema
-from graspdata.sim.scene import SimParams
 from graspdata.tactile.cameras import Cameras
 from graspdata.tactile.conditions import FillModel, TrialCondition, object_conditions, trial_seed
 from graspdata.tactile.layout import TIME_ARRAY, TRIALS_SCHEMA, ZARR_ARRAYS
 from graspdata.tactile.protocol import TactileProtocol
 from graspdata.tactile.scene import build_tactile_scene
 from graspdata.tactile.trial import FailureReason, TrialRecord, TrialRunner, TrialSpec
+from graspdata.trial_params import SimParams
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
 TACTILE_STAGE_VERSION = 1

@@ -28,7 +28,7 @@ import pyarrow.parquet as pq
 import torch
 from torch.utils.data import Dataset
 
-from graspdata.checks.files import path_problem
+from graspdata.release.paths import path_problem
 from graspdata.tactile import layout
 
 _FLOAT_SEQUENCES = ("tactile", "joints", "actuator_force")

@@ -23,7 +23,8 @@ from graspdata.sampling.stage import build_candidates
 from graspdata.schemas import table_problems
 from graspdata.sim import stage as sim_stage
 from graspdata.sim.replay import find_in_workdir, replay
-from graspdata.sim.stage import build_trials, read_trial_params, trials_dir
+from graspdata.sim.stage import build_trials, trials_dir
+from graspdata.trial_params import read_sim_params
 from tests.conftest import can_mesh, write_mesh
 
 
@@ -51,7 +52,7 @@ def test_records_obey_the_schema_and_carry_what_replay_needs(workdir):
     table = pq.read_table(trials_dir(workdir) / "mesh_can.parquet")
     assert table.num_rows == 24
     assert table_problems(table.replace_schema_metadata(None), "trials", max_rows=24) == []
-    params = read_trial_params(trials_dir(workdir))
+    params = read_sim_params(trials_dir(workdir))
     for row in table.to_pylist():
         assert row["params_sha256"] == params.params_hash()
         if row["success"]:

@@ -1,0 +1,43 @@
+"""Safe paths inside a release: what a reader may open, and every path a manifest names.
+
+Shared by the readers (the stream, the tactile stream) and the checks; it imports no
+check module, so what a trainer imports stays light.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+__all__ = ["manifest_paths", "path_problem"]
+
+
+def path_problem(root: Path, relpath: str) -> str | None:
+    """Why ``relpath`` is not a safe release-relative path, or None when it is."""
+    if not relpath:
+        return "empty path"
+    if "\\" in relpath:
+        return f"path {relpath!r} contains a backslash"
+    if relpath.startswith("/") or PurePosixPath(relpath).is_absolute():
+        return f"path {relpath!r} is absolute"
+    parts = relpath.split("/")
+    if any(part in ("", ".", "..") for part in parts):
+        return f"path {relpath!r} has an empty, '.' or '..' segment (must stay inside the release)"
+    resolved = (root / relpath).resolve()
+    if not resolved.is_relative_to(root.resolve()):
+        return f"path {relpath!r} resolves outside the release (through a link)"
+    return None
+
+
+def manifest_paths(manifest: dict[str, Any]) -> list[tuple[str, str]]:
+    """Every path the manifest names, as (where in the manifest, path)."""
+    named: list[tuple[str, str]] = [(f"files[{p!r}]", p) for p in manifest.get("files", {})]
+    layout = manifest.get("layout", {})
+    for key, value in layout.items():
+        for path in value if isinstance(value, list) else [value]:
+            named.append((f"layout.{key}", path))
+    if "mjcf" in manifest.get("hand", {}):
+        named.append(("hand.mjcf", manifest["hand"]["mjcf"]))
+    if "trial_params" in manifest.get("simulation", {}):
+        named.append(("simulation.trial_params", manifest["simulation"]["trial_params"]))
+    return [(where, p) for where, p in named if isinstance(p, str)]
