@@ -276,6 +276,12 @@ class ReleaseStageConfig(StrictModel):
     max_rows_per_file: int = Field(
         500_000, ge=1, description="grasp rows per part file (objects are never split)"
     )
+    dir: Path | None = Field(
+        None,
+        exclude=True,  # where a release goes is no part of its content or cache keys
+        description="the RELEASES folder to publish into (relative: to the config file's "
+        "folder); default ./releases of the current folder; --releases wins",
+    )
 
     @field_validator("version")
     @classmethod
@@ -537,6 +543,11 @@ def parse_config(
         config = config.model_copy(
             update={"objects": config.objects.model_copy(update={"sets": sets})}
         )
+    release = config.release
+    if base_dir is not None and release is not None and release.dir is not None:
+        if not release.dir.is_absolute():
+            update = {"dir": (base_dir / release.dir).resolve()}
+            config = config.model_copy(update={"release": release.model_copy(update=update)})
     return config
 
 

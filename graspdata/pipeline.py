@@ -22,6 +22,7 @@ from graspdata.console import console, styled
 from graspdata.executors import Executor, describe_exception, make_executor
 from graspdata.hands import DEFAULT_HAND
 from graspdata.objects.stage import ObjectStageSummary, build_objects
+from graspdata.release.layout import DEFAULT_DATA_CARDS_DIR, DEFAULT_RELEASES_DIR
 from graspdata.runs.lock import workdir_lock
 from graspdata.runs.log import ObservedExecutor, RunLog
 from graspdata.runs.summary import stage_line
@@ -56,6 +57,13 @@ class PipelineSummary:
     def rejected(self) -> int:
         return self.objects.rejected if self.objects else 0
 
+    def published_paths(self) -> list[Path]:
+        """The release folders this run published (or found already published)."""
+        paths = [self.release.path] if self.release is not None else []
+        if self.tactile is not None and self.tactile.release is not None:
+            paths.append(self.tactile.release.path)
+        return paths
+
 
 def run_pipeline(
     config: PipelineConfig,
@@ -63,15 +71,16 @@ def run_pipeline(
     workers: int | None = None,
     executor_kind: str = "local",
     show_progress: bool = True,
-    releases_dir: Path = Path("releases"),
-    data_cards_dir: Path | None = Path("data_cards"),
+    releases_dir: Path | None = None,
+    data_cards_dir: Path | None = DEFAULT_DATA_CARDS_DIR,
     address: str | None = None,
     chunk_size: int | None = None,
 ) -> PipelineSummary:
     """Run every listed stage; the resolved config is saved in the workdir.
 
-    The release stage publishes into ``releases_dir`` and copies its data card into
-    ``data_cards_dir`` (both relative to the current folder unless absolute). Every run
+    The release stage publishes into ``releases_dir`` (default: the config's ``[release]
+    dir``, else ``./releases``) and copies its data card into ``data_cards_dir`` (both
+    relative to the current folder unless absolute). Every run
     holds the workdir's lock and writes ``WORKDIR/logs/run-<n>.jsonl``; ``executor_kind``
     ``ray`` (with ``address``) runs the per-object tasks on Ray, ``chunk_size`` is the
     candidates per simulation task (default: per object, ``graspdata.sim.chunks``).
@@ -79,6 +88,7 @@ def run_pipeline(
     """
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
+    releases_dir = releases_folder(config, releases_dir)
     summary = PipelineSummary()
     with workdir_lock(workdir), RunLog.create(workdir) as runlog:
         write_json_atomic(workdir / "pipeline.resolved.json", config.resolved())
@@ -120,6 +130,16 @@ def run_pipeline(
     for stage, seconds in summary.stage_seconds.items():
         log.info("stage %s took %.1f s", stage, seconds)
     return summary
+
+
+def releases_folder(config: PipelineConfig, given: Path | None = None) -> Path:
+    """Where releases go: ``given`` (``--releases``), the config's ``[release] dir``, or
+    ``./releases`` of the current folder."""
+    if given is not None:
+        return Path(given)
+    if config.release is not None and config.release.dir is not None:
+        return config.release.dir
+    return DEFAULT_RELEASES_DIR
 
 
 def _run_stage(

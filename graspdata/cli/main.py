@@ -84,6 +84,17 @@ def run(
         help="Candidates per simulation task (default: 1/8 of an object's, 10-100); "
         "outputs do not depend on it.",
     ),
+    releases: Path | None = typer.Option(
+        None,
+        "--releases",
+        help="Folder to publish releases into: RELEASES/<name>/<version>. Default: the "
+        "config's [release] dir, else ./releases of the current folder.",
+    ),
+    data_cards: Path = typer.Option(
+        Path("data_cards"),  # graspdata.release.layout.DEFAULT_DATA_CARDS_DIR
+        "--data-cards",
+        help="Folder for the data card copies <name>.md (default: ./data_cards).",
+    ),
 ) -> None:
     """Run the stages a pipeline config lists, in order; rerun to resume or update."""
     from graspdata.config import ConfigError, load_config
@@ -113,11 +124,15 @@ def run(
             show_progress=State.show_progress(),
             address=address,
             chunk_size=chunk_size,
+            releases_dir=releases,
+            data_cards_dir=data_cards,
         )
     except (WorkdirBusyError, ReleaseError) as error:
         raise fail(str(error)) from None
     for table in summary_tables(summary):
         out.print(table)
+    for published in summary.published_paths():
+        out.print(f"release: {published.resolve()}", soft_wrap=True, highlight=False)
     if strict and summary.rejected:
         raise fail(f"{summary.rejected} object(s) rejected (--strict)")
 

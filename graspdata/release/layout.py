@@ -12,6 +12,10 @@ from pathlib import Path
 # 2.0.0: one row group per (object, split) instead of one per object.
 FORMAT_VERSION = "2.0.0"
 
+# Where releases and data card copies go unless told: folders of the current directory.
+DEFAULT_RELEASES_DIR = Path("releases")
+DEFAULT_DATA_CARDS_DIR = Path("data_cards")
+
 MANIFEST = "manifest.json"
 OBJECTS_TABLE = "objects.parquet"
 GRASPS_DIR = "grasps"

@@ -26,7 +26,12 @@ from graspdata.atomic import atomic_path, write_json_atomic
 from graspdata.config import PipelineConfig, load_config, parse_config
 from graspdata.release.filter import FilterResult
 from graspdata.release.inputs import dataset_stage_key, table_key, with_key
-from graspdata.release.layout import OBJECTS_SCHEMA, SPLITS
+from graspdata.release.layout import (
+    DEFAULT_DATA_CARDS_DIR,
+    DEFAULT_RELEASES_DIR,
+    OBJECTS_SCHEMA,
+    SPLITS,
+)
 from graspdata.release.plan import (
     PlanError,
     check_version,
@@ -48,8 +53,6 @@ SPLITS_TABLE = "splits.parquet"
 SPLITS_SCHEMA = "splits"
 SETTINGS_FILE = "settings.json"
 RESOLVED_CONFIG = "pipeline.resolved.json"
-DEFAULT_RELEASES_DIR = Path("releases")
-DEFAULT_DATA_CARDS_DIR = Path("data_cards")
 
 
 def dataset_dir(workdir: Path) -> Path:
