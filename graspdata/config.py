@@ -16,6 +16,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from graspdata.stages import STAGE_NAMES, stage_order_problem
+
 ObjectSourceName = Literal["ycb-like", "egad-like", "ycb-dir", "egad-dir", "mesh-dir"]
 PROCEDURAL_SOURCES = ("ycb-like", "egad-like")
 FOLDER_SOURCES = ("ycb-dir", "egad-dir", "mesh-dir")
@@ -437,35 +439,7 @@ class TactileStageConfig(StrictModel):
         return sim_params_from_overrides(self.params)
 
 
-StageName = Literal[
-    "objects", "sample", "simulate", "filter", "split", "release", "cornell", "tactile"
-]
-
-# The stages whose workdir output each stage reads. A listed stage must come after every
-# listed stage it reads; one that is not listed is taken from the workdir as it is (a
-# release-only pipeline over a simulated workdir). A stage missing here reads nothing.
-STAGE_READS: dict[str, tuple[str, ...]] = {
-    "objects": (),
-    "sample": ("objects",),
-    "simulate": ("objects", "sample"),
-    "filter": ("objects", "simulate"),
-    "split": ("objects", "simulate", "filter"),
-    "release": ("objects", "simulate", "filter", "split"),
-    "cornell": ("objects",),
-    "tactile": ("objects",),
-}
-
-
-def stage_order_problem(stages: list[str]) -> str | None:
-    """Why ``stages`` cannot run in this order (a stage before one it reads), or None."""
-    for stage in stages:
-        if stages.count(stage) > 1:
-            return f"{stage!r} is listed twice"
-    for position, stage in enumerate(stages):
-        later = [s for s in STAGE_READS.get(stage, ()) if s in stages[position + 1 :]]
-        if later:
-            return f"{stage!r} reads the output of {later[0]!r}, which is listed after it"
-    return None
+StageName = Literal[STAGE_NAMES]  # type: ignore[valid-type]  # from the registry
 
 
 class PipelineSection(StrictModel):

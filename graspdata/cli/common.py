@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 from graspdata.console import console, out, styled
 
 if TYPE_CHECKING:
+    from graspdata.config import PipelineConfig
     from graspdata.executors import Executor
 
 __all__ = ["console", "out", "fail", "configure_logging", "State"]
@@ -49,6 +50,42 @@ def check_executor_options(kind: str, address: str | None) -> None:
         raise fail("--address applies to --executor ray only", code=2)
     if kind == "ray" and importlib.util.find_spec("ray") is None:
         raise fail("--executor ray needs Ray: pip install 'graspdata[ray]'", code=2)
+
+
+def run_stage_command(
+    config: PipelineConfig,
+    stage: str,
+    workdir: Path,
+    workers: int | None = None,
+    executor_kind: str = "local",
+    address: str | None = None,
+    **context: Any,
+) -> Any:
+    """Run one stage as a single-stage command: through the runner, which takes the
+    workdir lock, writes the run log and owns the executor. Returns the stage's result.
+
+    ``context`` goes to the runner (``releases_dir``, ``data_cards_dir``, ``options``).
+    """
+    from graspdata.pipeline import run_pipeline
+    from graspdata.runs.lock import WorkdirBusyError
+
+    check_executor_options(executor_kind, address)
+    if stage != "objects" and not Path(workdir).is_dir():
+        raise fail(f"{workdir}: no such workdir (build objects into it first)", code=2)
+    try:
+        summary = run_pipeline(
+            config,
+            workdir,
+            workers=workers,
+            executor_kind=executor_kind,
+            show_progress=State.show_progress(),
+            address=address,
+            stages=[stage],
+            **context,
+        )
+    except WorkdirBusyError as error:
+        raise fail(str(error)) from None
+    return summary.results[stage]
 
 
 def open_executor(kind: str, workers: int | None, address: str | None) -> Executor:

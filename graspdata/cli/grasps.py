@@ -10,12 +10,11 @@ import typer
 from graspdata.cli.common import (
     AddressOption,
     ExecutorOption,
-    State,
     WorkdirOption,
     WorkersOption,
     fail,
-    open_executor,
     out,
+    run_stage_command,
 )
 
 
@@ -46,23 +45,17 @@ def sample(
     address: str | None = AddressOption,
 ) -> None:
     """Sample grasp candidates for every usable object of WORKDIR (cached per object)."""
-    from pydantic import ValidationError
-
-    from graspdata.config import SampleStageConfig
-    from graspdata.sampling.stage import build_candidates
+    from graspdata.config import ConfigError, parse_config
 
     try:
         values = {"candidates_per_object": candidates, "hand": hand, **_parse_overrides(settings)}
-        config = SampleStageConfig.model_validate(values)
-    except (ValueError, ValidationError) as error:
-        raise fail(
-            str(error).splitlines()[0]
-            if not isinstance(error, ValidationError)
-            else f"sample: {error.errors()[0]['loc']}: {error.errors()[0]['msg']}",
-            code=2,
-        ) from None
-    with open_executor(executor_kind, workers, address) as executor:
-        summary = build_candidates(workdir, config, seed, executor, State.show_progress())
+        config = parse_config(
+            {"pipeline": {"name": "sample", "seed": seed, "stages": ["sample"]}, "sample": values},
+            origin="command line",
+        )
+    except (ValueError, ConfigError) as error:
+        raise fail(str(error).splitlines()[0], code=2) from None
+    summary = run_stage_command(config, "sample", workdir, workers, executor_kind, address)
     free = sum(o.n_collision_free for o in summary.outcomes)
     out.print(
         f"{summary.n_candidates} candidates on {len(summary.outcomes)} objects "
@@ -89,23 +82,24 @@ def simulate(
     address: str | None = AddressOption,
 ) -> None:
     """Validate every candidate of WORKDIR in MuJoCo (cached per object)."""
-    from graspdata.config import SimulateStageConfig
+    from graspdata.config import ConfigError, parse_config
     from graspdata.sim.audit import format_audit
-    from graspdata.sim.stage import (
-        build_trials,
-        format_success_by_family,
-        run_label_audit,
-        success_by_family,
-    )
+    from graspdata.sim.stage import format_success_by_family, success_by_family
 
+    data = {
+        "pipeline": {"name": "simulate", "stages": ["simulate"]},
+        "sample": {"hand": hand},
+        "simulate": {
+            "params": _parse_overrides(settings),
+            "penetration": penetration,
+            "audit_trials": audit,
+        },
+    }
     try:
-        config = SimulateStageConfig(params=_parse_overrides(settings), penetration=penetration)
-    except ValueError as error:
+        config = parse_config(data, origin="command line")
+    except (ValueError, ConfigError) as error:
         raise fail(f"simulate: {str(error).splitlines()[-1].strip()}", code=2) from None
-    with open_executor(executor_kind, workers, address) as executor:
-        summary = build_trials(
-            workdir, config.sim_params(), hand, executor, penetration, State.show_progress()
-        )
+    summary = run_stage_command(config, "simulate", workdir, workers, executor_kind, address)
     rate = summary.n_success / summary.n_trials if summary.n_trials else 0.0
     out.print(
         f"{summary.n_trials} trials on {len(summary.outcomes)} objects: {summary.n_success} "
@@ -115,9 +109,8 @@ def simulate(
     )
     by_family = format_success_by_family(success_by_family(workdir))
     out.print(f"success by family: {by_family}", soft_wrap=True, highlight=False)
-    if audit:
-        report = run_label_audit(workdir, config.sim_params(), hand, audit)
-        out.print(format_audit(report), soft_wrap=True, highlight=False)
+    if summary.audit is not None:
+        out.print(format_audit(summary.audit), soft_wrap=True, highlight=False)
     if summary.failures:
         raise fail(f"simulation failed for {len(summary.failures)} object(s): {summary.failures}")
 

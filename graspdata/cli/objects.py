@@ -11,12 +11,11 @@ from rich.table import Table
 from graspdata.cli.common import (
     AddressOption,
     ExecutorOption,
-    State,
     WorkdirOption,
     WorkersOption,
     fail,
-    open_executor,
     out,
+    run_stage_command,
 )
 
 app = typer.Typer(help="Build object sets (procedural or from mesh folders) and inspect them.")
@@ -57,7 +56,6 @@ def build(
 ) -> None:
     """Build one object set into WORKDIR/objects (cached: reruns redo nothing)."""
     from graspdata.config import ConfigError, parse_config
-    from graspdata.objects.stage import build_objects
 
     data = {
         "pipeline": {"name": "objects-build", "seed": seed, "stages": ["objects"]},
@@ -85,17 +83,10 @@ def build(
         config = parse_config(data, origin="command line", base_dir=Path.cwd())
     except ConfigError as error:
         raise fail(str(error), code=2) from None
-    assert config.objects is not None
-    try:
-        with open_executor(executor_kind, workers, address) as executor:
-            summary = build_objects(
-                workdir,
-                config.objects,
-                seed=seed,
-                executor=executor,
-                merge=True,
-                show_progress=State.show_progress(),
-            )
+    try:  # merge: the table keeps the objects of other sets already in the workdir
+        summary = run_stage_command(
+            config, "objects", workdir, workers, executor_kind, address, options={"merge": True}
+        )
     except (FileNotFoundError, ValueError) as error:
         raise fail(str(error), code=2) from None
     counts = summary.status_counts

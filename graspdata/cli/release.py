@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from graspdata.cli.common import WorkdirOption, fail, out
+from graspdata.cli.common import WorkdirOption, fail, out, run_stage_command
 
 if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
@@ -77,13 +77,11 @@ def filter_command(
     as_json: bool = JsonOption,
 ) -> None:
     """Decide which objects enter the release; write WORKDIR/dataset/objects.parquet."""
-    from graspdata.release.stage import run_filter_stage
-
     settings = _config(
         workdir, config, {"filter": {"min_successes": min_successes, "min_yield": min_yield}}
     )
     try:
-        result = run_filter_stage(workdir, settings)
+        result = run_stage_command(settings, "filter", workdir)
     except _input_errors() as error:
         raise fail(str(error), code=2) from None
     if as_json:
@@ -106,12 +104,10 @@ def split_command(
     ),
 ) -> None:
     """Assign the kept objects' grasps to splits; write WORKDIR/dataset/splits.parquet."""
-    from graspdata.release.stage import run_split_stage
-
     overrides = {"ratios": _ratios(ratios), "seed": seed, "include_failures": include_failures}
     settings = _config(workdir, config, {"split": overrides})
     try:
-        summary = run_split_stage(workdir, settings)
+        summary = run_stage_command(settings, "split", workdir)
     except _input_errors() as error:
         raise fail(str(error), code=2) from None
     counts = ", ".join(f"{name} {n}" for name, n in summary.per_split.items())
@@ -137,12 +133,18 @@ def release_command(
     ),
 ) -> None:
     """Publish RELEASES/<name>/<version>/ (immutable; checked before it appears)."""
-    from graspdata.release.stage import run_release_stage
     from graspdata.release.writer import ReleaseError
 
     settings = _config(workdir, config, {"release": {"name": name, "version": version}})
     try:
-        summary = run_release_stage(workdir, settings, releases, data_cards, force_version=force)
+        summary = run_stage_command(
+            settings,
+            "release",
+            workdir,
+            releases_dir=releases,
+            data_cards_dir=data_cards,
+            options={"force_version": force},
+        )
     except _input_errors() as error:
         raise fail(str(error), code=2) from None
     except ReleaseError as error:

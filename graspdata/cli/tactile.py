@@ -11,12 +11,11 @@ import typer
 from graspdata.cli.common import (
     AddressOption,
     ExecutorOption,
-    State,
     WorkdirOption,
     WorkersOption,
     fail,
-    open_executor,
     out,
+    run_stage_command,
 )
 
 if TYPE_CHECKING:
@@ -65,20 +64,20 @@ def run_command(
 ) -> None:
     """Run the config's tactile trials on WORKDIR's objects (cached) and publish them."""
     from graspdata.release.writer import ReleaseError
-    from graspdata.tactile.run import run_tactile_stage
 
     settings = _config(workdir, config)
     try:
-        with open_executor(executor_kind, workers, address) as executor:
-            result = run_tactile_stage(
-                workdir,
-                settings,
-                releases,
-                data_cards,
-                executor,
-                State.show_progress(),
-                publish=not no_publish,
-            )
+        result = run_stage_command(
+            settings,
+            "tactile",
+            workdir,
+            workers,
+            executor_kind,
+            address,
+            releases_dir=releases,
+            data_cards_dir=data_cards,
+            options={"publish": not no_publish, "report_failures": True},
+        )
     except (ValueError, ReleaseError) as error:
         raise fail(str(error), code=2) from None
     trials = result.trials

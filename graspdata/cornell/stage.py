@@ -23,6 +23,7 @@ from graspdata.cornell.benchmarks import (
 )
 from graspdata.cornell.reader import open_cornell
 from graspdata.cornell.synth import SynthesisSummary, synthesize
+from graspdata.stage import Stage, StageContext, StageLine, StageStatus, StatusContext
 
 log = logging.getLogger(__name__)
 
@@ -94,3 +95,58 @@ def _benchmark_warnings(benchmark: Benchmark) -> list[str]:
         if key in notes:
             warnings.append(f"{benchmark.name}: {key}: {notes[key]}")
     return warnings
+
+
+def _run(ctx: StageContext) -> CornellStageSummary:
+    """The Cornell stage of ``graspdata run``."""
+    assert ctx.config.cornell is not None
+    result = run_cornell_stage(
+        ctx.workdir, ctx.config.cornell, ctx.config.pipeline.seed, ctx.show_progress
+    )
+    synthesis = result.synthesis
+    log.info(
+        "cornell: %d images (%s) -> %s; benchmarks %s -> %s",
+        synthesis.images_written,
+        "reused" if synthesis.reused else f"{synthesis.images_per_second:.2f} images/s",
+        synthesis.out_dir,
+        ", ".join(result.benchmarks),
+        cornell_benchmarks_dir(ctx.workdir),
+    )
+    return result
+
+
+def _line(result: CornellStageSummary, seconds: float) -> StageLine:
+    synthesis = result.synthesis
+    return StageLine(
+        "cornell",
+        seconds,
+        f"{synthesis.images_written} images",
+        int(synthesis.reused),
+        detail=", ".join(result.benchmarks),
+    )
+
+
+def _status(ctx: StatusContext) -> StageStatus:
+    from graspdata.cornell.synth import (
+        SynthSettings,
+        read_manifest,
+        synthesis_key,
+        synthesis_objects,
+    )
+
+    config, workdir = ctx.config, ctx.workdir
+    assert config.cornell is not None
+    seed = config.cornell.seed if config.cornell.seed is not None else config.pipeline.seed
+    manifest = read_manifest(cornell_data_dir(workdir))
+    if manifest is None:
+        return StageStatus("cornell", "pending", pending=1, detail="no synthesized data yet")
+    key = synthesis_key(synthesis_objects(workdir), config.cornell.images, seed, SynthSettings())
+    if manifest.get("synthesis_key") != key:
+        return StageStatus("cornell", "stale", stale=1, detail="data predates its inputs")
+    built = [b for b in config.cornell.benchmarks if (cornell_benchmarks_dir(workdir) / b).is_dir()]
+    missing = len(config.cornell.benchmarks) - len(built)
+    detail = f"{manifest['images_written']} images; benchmarks {len(built)}/{len(built) + missing}"
+    return StageStatus("cornell", "partial" if missing else "done", 1, missing, detail=detail)
+
+
+STAGE = Stage("cornell", _run, _line, _status)

@@ -16,6 +16,14 @@ from graspdata.objects.processing import ObjectJob, ObjectOutcome, empty_record,
 from graspdata.objects.sources import ObjectSource
 from graspdata.objects.table import objects_dir, read_records, write_table
 from graspdata.progress import progress_bar
+from graspdata.stage import (
+    LastRun,
+    Stage,
+    StageContext,
+    StageLine,
+    StageStatus,
+    StatusContext,
+)
 
 log = logging.getLogger(__name__)
 
@@ -141,3 +149,61 @@ def _log_outcome(outcome: ObjectOutcome) -> None:
 def _merge_rows(existing: list[dict[str, Any]], new: list[dict[str, Any]]) -> list[dict[str, Any]]:
     new_ids = {r["object_id"] for r in new}
     return [r for r in existing if r["object_id"] not in new_ids] + new
+
+
+def _run(ctx: StageContext) -> ObjectStageSummary:
+    """The object stage of ``graspdata run``: this config's objects, exactly."""
+    assert ctx.config.objects is not None
+    summary = build_objects(
+        ctx.workdir,
+        ctx.config.objects,
+        seed=ctx.config.pipeline.seed,
+        executor=ctx.executor,
+        merge=bool(ctx.options.get("merge", False)),
+        show_progress=ctx.show_progress,
+    )
+    counts = summary.status_counts
+    log.info(
+        "objects: %d ok, %d repaired, %d rejected (%d cached) -> %s",
+        counts["ok"],
+        counts["repaired"],
+        counts["rejected"],
+        summary.cache_hits,
+        summary.table,
+    )
+    return summary
+
+
+def _line(summary: ObjectStageSummary, seconds: float) -> StageLine:
+    counts = summary.status_counts
+    return StageLine(
+        "objects",
+        seconds,
+        f"{len(summary.records)} objects",
+        summary.cache_hits,
+        counts["rejected"],
+        f"{counts['ok']} ok, {counts['repaired']} repaired, {counts['rejected']} rejected",
+    )
+
+
+def _status(ctx: StatusContext) -> StageStatus:
+    return objects_status(ctx.workdir, ctx.run)
+
+
+def objects_status(workdir: Path, run: LastRun) -> StageStatus:
+    """The object table's state (needs no config: ``graspdata objects build`` has none)."""
+    records = read_records(workdir)
+    interrupted = run.interrupted_in("objects")
+    if not records:
+        return StageStatus("objects", "pending", detail="no object table yet")
+    rejected = [r["object_id"] for r in records if r["status"] == "rejected"]
+    detail = f"{len(records)} objects in the table"
+    if rejected:
+        detail += "; rejected: " + ", ".join(rejected)
+    if interrupted:
+        detail += "; the last run stopped inside this stage"
+    state = "partial" if interrupted else ("failed" if len(rejected) == len(records) else "done")
+    return StageStatus("objects", state, len(records) - len(rejected), 0, 0, len(rejected), detail)
+
+
+STAGE = Stage("objects", _run, _line, _status)

@@ -13,6 +13,7 @@ decisions from the trials and those settings (deterministic, see
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -46,13 +47,23 @@ from graspdata.release.trials import read_trial_params, read_trials, trial_path
 from graspdata.release.writer import ReleaseExistsError, ReleaseSummary, write_release
 from graspdata.resources import pipeline_path
 from graspdata.schemas import arrow_schema
+from graspdata.stage import (
+    RESOLVED_CONFIG,
+    Stage,
+    StageContext,
+    StageLine,
+    StageStatus,
+    StatusContext,
+    parquet_rows,
+)
+
+log = logging.getLogger(__name__)
 
 DATASET_DIR = "dataset"
 FILTER_TABLE = "objects.parquet"
 SPLITS_TABLE = "splits.parquet"
 SPLITS_SCHEMA = "splits"
 SETTINGS_FILE = "settings.json"
-RESOLVED_CONFIG = "pipeline.resolved.json"
 
 
 def dataset_dir(workdir: Path) -> Path:
@@ -230,3 +241,108 @@ def run_release_stage(
     summary = write_release(plan, releases_dir, data_cards_dir, verify=verify)
     summary.seconds = {"plan": planned - start, "write": time.perf_counter() - planned}
     return summary
+
+
+def _run_filter(ctx: StageContext) -> FilterResult:
+    result = run_filter_stage(ctx.workdir, ctx.config)
+    for line in result.report_lines():
+        log.info("filter: %s", line)
+    return result
+
+
+def _run_split(ctx: StageContext) -> SplitSummary:
+    summary = run_split_stage(ctx.workdir, ctx.config)
+    log.info("split: %s -> %s", summary.per_split, summary.table)
+    return summary
+
+
+def _run_release(ctx: StageContext) -> ReleaseSummary:
+    summary = run_release_stage(
+        ctx.workdir,
+        ctx.config,
+        ctx.releases_dir,
+        ctx.data_cards_dir,
+        force_version=ctx.options.get("force_version"),
+    )
+    log.info(
+        "release: %s %s (content sha256 %s)",
+        "already published, identical:" if summary.already_published else "published",
+        summary.path,
+        summary.content_sha256,
+    )
+    return summary
+
+
+def _filter_line(result: FilterResult, seconds: float) -> StageLine:
+    reasons = ", ".join(f"{k} {v}" for k, v in sorted(result.reason_counts.items()) if v)
+    total = len(result.decisions)
+    return StageLine(
+        "filter",
+        seconds,
+        f"{len(result.kept_ids)}/{total} objects kept",
+        detail=f"dropped: {reasons}" if reasons else "",
+    )
+
+
+def _split_line(summary: SplitSummary, seconds: float) -> StageLine:
+    per_split = "/".join(str(v) for v in summary.per_split.values())
+    return StageLine(
+        "split",
+        seconds,
+        f"{sum(summary.per_split.values())} grasps",
+        detail=f"train/val/test {per_split}",
+    )
+
+
+def _release_line(release: ReleaseSummary, seconds: float) -> StageLine:
+    state = "already published, identical" if release.already_published else "published"
+    return StageLine(
+        "release",
+        seconds,
+        f"{release.counts['grasps_total']} grasps",
+        detail=f"{state}: {release.path} (sha256 {release.content_sha256[:12]})",
+        facts={
+            "release_path": str(Path(release.path).resolve()),
+            "content_sha256": release.content_sha256,
+            "already_published": release.already_published,
+        },
+    )
+
+
+def _dataset_status(ctx: StatusContext, stage: str) -> StageStatus:
+    config = with_recorded_settings(ctx.workdir, ctx.config)
+    path = dataset_dir(ctx.workdir) / (FILTER_TABLE if stage == "filter" else SPLITS_TABLE)
+    if not path.is_file():
+        return StageStatus(stage, "pending", pending=1, detail=f"no {path.name} yet")
+    key = dataset_stage_key(ctx.workdir, config, split_settings(config), stage)
+    if table_key(path) != key:
+        return StageStatus(stage, "stale", stale=1, detail=f"{path.name} predates its inputs")
+    if stage == "filter":
+        kept = pq.read_table(path, columns=["kept"]).column("kept").to_pylist()
+        return StageStatus(stage, "done", 1, detail=f"kept {sum(kept)} of {len(kept)} objects")
+    return StageStatus(stage, "done", 1, detail=f"{parquet_rows(path)} grasps assigned")
+
+
+def _release_status(ctx: StatusContext) -> StageStatus:
+    from graspdata.atomic import sha256_file
+    from graspdata.release.layout import MANIFEST, release_dir
+
+    config = ctx.config
+    release = effective_config(config).release
+    assert release is not None
+    name = release.name or config.pipeline.name
+    target = ctx.run.release_path or release_dir(ctx.releases_dir, name, release.version)
+    manifest = Path(target) / MANIFEST
+    if manifest.is_file():
+        detail = f"published {target} (sha256 {sha256_file(manifest)[:12]})"
+        return StageStatus("release", "done", 1, detail=detail)
+    return StageStatus("release", "pending", pending=1, detail=f"{target} not published")
+
+
+FILTER = Stage(
+    "filter", _run_filter, _filter_line, lambda ctx: _dataset_status(ctx, "filter"), spinner=True
+)
+SPLIT = Stage(
+    "split", _run_split, _split_line, lambda ctx: _dataset_status(ctx, "split"), spinner=True
+)
+RELEASE = Stage("release", _run_release, _release_line, _release_status, spinner=True)

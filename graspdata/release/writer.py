@@ -64,6 +64,10 @@ class ReleaseSummary:
     seconds: dict[str, float] = field(default_factory=dict)
     already_published: bool = False  # the version existed with exactly these bytes
 
+    def published_paths(self) -> list[Path]:
+        """The release folder (what the end of ``graspdata run`` prints)."""
+        return [self.path]
+
 
 @dataclass
 class _ObjectOutput:

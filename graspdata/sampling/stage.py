@@ -8,6 +8,7 @@ skips the object, so an interrupted run resumes where it stopped.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,8 +29,19 @@ from graspdata.objects.table import objects_dir, read_records
 from graspdata.progress import progress_bar
 from graspdata.sampling.sampler import CollisionTest, GraspCandidate, sample_candidates
 from graspdata.schemas import arrow_schema
+from graspdata.stage import (
+    Stage,
+    StageContext,
+    StageLine,
+    StageStatus,
+    StatusContext,
+    combine_counts,
+    parquet_rows,
+)
 
 # Bump when sampling changes its output for the same inputs: invalidates caches.
+log = logging.getLogger(__name__)
+
 SAMPLER_VERSION = 1
 CACHE_KEY_METADATA = b"graspdata.cache_key"
 SCHEMA_NAME = "candidates"
@@ -182,3 +194,74 @@ def build_candidates(
     summary.outcomes = [outcomes[i] for i in sorted(outcomes)]
     summary.seconds = time.perf_counter() - start
     return summary
+
+
+def _run(ctx: StageContext) -> SampleStageSummary:
+    assert ctx.config.sample is not None
+    result = build_candidates(
+        ctx.workdir,
+        ctx.config.sample,
+        ctx.config.pipeline.seed,
+        ctx.executor,
+        show_progress=ctx.show_progress,
+    )
+    free = sum(o.n_collision_free for o in result.outcomes)
+    log.info(
+        "sample: %d candidates on %d objects (%d collision-free pre-grasps, %d cached objects)",
+        result.n_candidates,
+        len(result.outcomes),
+        free,
+        sum(o.cache_hit for o in result.outcomes),
+    )
+    for object_id, error in result.failures.items():
+        log.warning("sample failed for %s: %s", object_id, error)
+    return result
+
+
+def _line(sample: SampleStageSummary, seconds: float) -> StageLine:
+    return StageLine(
+        "sample",
+        seconds,
+        f"{sample.n_candidates} candidates",
+        sum(o.cache_hit for o in sample.outcomes),
+        len(sample.failures),
+        f"{len(sample.outcomes)} objects",
+        facts={"failures": dict(sample.failures)},
+    )
+
+
+def _status(ctx: StatusContext) -> StageStatus:
+    config, workdir = ctx.config, ctx.workdir
+    assert config.sample is not None
+    hand = get_hand(config.sample.hand)
+    failed_ids = ctx.run.failed.get("sample", {})
+    done = pending = stale = failed = rows = 0
+    for record in read_records(workdir):
+        if record["status"] == "rejected":
+            continue
+        object_id = record["object_id"]
+        job = SampleJob(
+            object_id,
+            objects_dir(workdir) / object_id,
+            record["cache_key"],
+            config.sample,
+            config.pipeline.seed,
+            candidates_dir(workdir),
+        )
+        path = candidates_dir(workdir) / f"{object_id}.parquet"
+        if path.is_file() and read_cache_key(path) == sample_cache_key(job, hand.model_sha256):
+            done += 1
+            rows += parquet_rows(path)
+        elif object_id in failed_ids:
+            failed += 1
+        elif path.is_file():
+            stale += 1
+        else:
+            pending += 1
+    expected = (done + pending + stale + failed) * config.sample.candidates_per_object
+    detail = f"candidates {rows}/{expected}"
+    state = combine_counts(done, pending, stale, failed)
+    return StageStatus("sample", state, done, pending, stale, failed, detail)
+
+
+STAGE = Stage("sample", _run, _line, _status)

@@ -11,6 +11,7 @@ key; a rerun with the same inputs skips the object, so runs resume.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,12 +24,14 @@ import trimesh
 
 from graspdata.atomic import sha256_json, write_json_atomic
 from graspdata.executors import Executor, InlineExecutor
-from graspdata.hands import HandSpec, get_hand
+from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
 from graspdata.objects.mjcf import VISUAL_MESH, load_object_spec
 from graspdata.objects.table import objects_dir, read_records
 from graspdata.progress import progress_bar
 from graspdata.sampling.stage import candidates_dir, read_cache_key
 from graspdata.sim.chunks import (
+    chunk_key,
+    chunks_dir,
     remove_chunks,
     remove_empty_chunks_dir,
     run_chunked,
@@ -36,7 +39,19 @@ from graspdata.sim.chunks import (
 from graspdata.sim.penetration import PenetrationTarget, grasp_penetration
 from graspdata.sim.scene import Scene, build_scene
 from graspdata.sim.trial import Phase, TrialInput, TrialResult, run_trial
+from graspdata.stage import (
+    Stage,
+    StageContext,
+    StageLine,
+    StageStatus,
+    StatusContext,
+    combine_counts,
+    parquet_rows,
+    percent,
+)
 from graspdata.trial_params import TRIAL_PARAMS_FILE, SimParams, trial_params_payload
+
+log = logging.getLogger(__name__)
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
 SIM_STAGE_VERSION = 1
@@ -88,6 +103,7 @@ class SimulateStageSummary:
     outcomes: list[SimulateOutcome] = field(default_factory=list)
     failures: dict[str, str] = field(default_factory=dict)
     seconds: float = 0.0
+    audit: dict[str, Any] | None = None  # the half-timestep label audit, when one ran
 
     @property
     def n_trials(self) -> int:
@@ -356,3 +372,109 @@ def run_label_audit(
     summary["seed"] = seed
     write_json_atomic(trials_dir(workdir) / AUDIT_FILE, summary)
     return summary
+
+
+def _run(ctx: StageContext) -> SimulateStageSummary:
+    config = ctx.config
+    assert config.simulate is not None
+    hand = config.sample.hand if config.sample is not None else DEFAULT_HAND
+    result = build_trials(
+        ctx.workdir,
+        config.simulate.sim_params(),
+        hand,
+        ctx.executor,
+        penetration=config.simulate.penetration,
+        show_progress=ctx.show_progress,
+        chunk_size=ctx.chunk_size,
+    )
+    rate = result.n_success / result.n_trials if result.n_trials else 0.0
+    log.info(
+        "simulate: %d trials, %d successful (%.1f %%) on %d objects in %.1f s",
+        result.n_trials,
+        result.n_success,
+        100 * rate,
+        len(result.outcomes),
+        result.seconds,
+    )
+    log.info(
+        "simulate: success by family: %s",
+        format_success_by_family(success_by_family(ctx.workdir)),
+    )
+    if config.simulate.audit_trials:
+        from graspdata.sim.audit import format_audit
+
+        result.audit = run_label_audit(
+            ctx.workdir,
+            config.simulate.sim_params(),
+            hand,
+            config.simulate.audit_trials,
+            config.pipeline.seed,
+        )
+        log.info("simulate: %s", format_audit(result.audit))
+    for object_id, error in result.failures.items():
+        log.warning("simulate failed for %s: %s", object_id, error)
+    return result
+
+
+def _line(sim: SimulateStageSummary, seconds: float) -> StageLine:
+    fresh = [o for o in sim.outcomes if not o.cache_hit]
+    ran = sum(o.n_trials for o in fresh)
+    rate = f", {ran / seconds:.1f} trials/s" if ran and seconds > 0 else ""
+    return StageLine(
+        "simulate",
+        seconds,
+        f"{sim.n_trials} trials",
+        len(sim.outcomes) - len(fresh),
+        len(sim.failures),
+        f"success {sim.n_success}/{sim.n_trials} ({percent(sim.n_success, sim.n_trials)})" + rate,
+        facts={"failures": dict(sim.failures), "n_success": sim.n_success},
+    )
+
+
+def _status(ctx: StatusContext) -> StageStatus:
+    config, workdir = ctx.config, ctx.workdir
+    assert config.simulate is not None
+    hand = get_hand(config.sample.hand if config.sample is not None else DEFAULT_HAND)
+    params = config.simulate.sim_params()
+    failed_ids = ctx.run.failed.get("simulate", {})
+    done = pending = stale = failed = present = expected = 0
+    for record in read_records(workdir):
+        object_id = record["object_id"]
+        candidates = candidates_dir(workdir) / f"{object_id}.parquet"
+        if record["status"] == "rejected" or not candidates.is_file():
+            continue
+        job = SimulateJob(
+            object_id,
+            objects_dir(workdir) / object_id,
+            candidates,
+            hand.name,
+            params,
+            config.simulate.penetration,
+            trials_dir(workdir),
+        )
+        key = simulate_cache_key(job, hand)
+        expected += parquet_rows(candidates)
+        path = trials_dir(workdir) / f"{object_id}.parquet"
+        if path.is_file() and read_cache_key(path) == key:
+            done += 1
+            present += parquet_rows(path)
+            continue
+        chunk_rows = 0
+        folder = chunks_dir(trials_dir(workdir), object_id)
+        for chunk in sorted(folder.glob("*.parquet")) if folder.is_dir() else []:
+            start, stop = (int(x) for x in chunk.stem.split("-"))
+            if read_cache_key(chunk) == chunk_key(key, start, stop):
+                chunk_rows += parquet_rows(chunk)
+        present += chunk_rows
+        if object_id in failed_ids:
+            failed += 1
+        elif path.is_file() and not chunk_rows:
+            stale += 1
+        else:
+            pending += 1
+    detail = f"trials {present}/{expected}"
+    state = combine_counts(done, pending, stale, failed)
+    return StageStatus("simulate", state, done, pending, stale, failed, detail)
+
+
+STAGE = Stage("simulate", _run, _line, _status)

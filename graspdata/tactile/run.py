@@ -14,6 +14,15 @@ from pathlib import Path
 from graspdata.config import PipelineConfig, TactileStageConfig
 from graspdata.executors import Executor
 from graspdata.hands import get_hand
+from graspdata.sampling.stage import read_cache_key
+from graspdata.stage import (
+    Stage,
+    StageContext,
+    StageLine,
+    StageStatus,
+    StatusContext,
+    combine_counts,
+)
 from graspdata.tactile.conditions import FillModel
 from graspdata.tactile.publish import (
     TactileReleaseSettings,
@@ -23,6 +32,7 @@ from graspdata.tactile.publish import (
 from graspdata.tactile.stage import (
     TactileJob,
     TactileStageSummary,
+    job_cache_key,
     plan_jobs,
     run_jobs,
     select_objects,
@@ -37,6 +47,10 @@ class TactileRunSummary:
 
     trials: TactileStageSummary
     release: TactileReleaseSummary | None
+
+    def published_paths(self) -> list[Path]:
+        """The release folder, when the trials were published."""
+        return [self.release.path] if self.release is not None else []
 
 
 def tactile_settings(config: PipelineConfig) -> TactileStageConfig:
@@ -113,3 +127,71 @@ def run_tactile_stage(
         workdir, jobs, release_settings(config), releases_dir, data_cards_dir, unstable
     )
     return TactileRunSummary(trials, release)
+
+
+def _run(ctx: StageContext) -> TactileRunSummary:
+    """Seed 002's visual-tactile trials and their release, as ``graspdata run`` runs them."""
+    result = run_tactile_stage(
+        ctx.workdir,
+        ctx.config,
+        ctx.releases_dir,
+        ctx.data_cards_dir,
+        ctx.executor,
+        ctx.show_progress,
+        publish=bool(ctx.options.get("publish", True)),
+    )
+    trials = result.trials
+    if trials.failures and not ctx.options.get("report_failures", False):
+        name, error = next(iter(trials.failures.items()))
+        raise RuntimeError(f"tactile: {len(trials.failures)} job(s) failed, e.g. {name}: {error}")
+    log.info(
+        "tactile: %d trials, %d successful on %d jobs; release %s",
+        trials.n_trials,
+        trials.n_success,
+        len(trials.outcomes),
+        result.release.path if result.release else "not published",
+    )
+    return result
+
+
+def _line(result: TactileRunSummary, seconds: float) -> StageLine:
+    trials, release = result.trials, result.release
+    fresh = [o for o in trials.outcomes if not o.cache_hit]
+    state = "not published"
+    if release is not None:
+        state = "already published, identical" if release.already_published else "published"
+        state = f"{state}: {release.path}"
+    return StageLine(
+        "tactile",
+        seconds,
+        f"{trials.n_trials} trials",
+        len(trials.outcomes) - len(fresh),
+        len(trials.failures),
+        f"success {trials.n_success}/{trials.n_trials}; {state}",
+        facts={"failures": dict(trials.failures), "n_success": trials.n_success},
+    )
+
+
+def _status(ctx: StatusContext) -> StageStatus:
+    """Per (object, weight level) job: its shard's cache key against the expected one."""
+    jobs = tactile_jobs(ctx.workdir, ctx.config)
+    failed_names = ctx.run.failed.get("tactile", {})
+    done = pending = stale = failed = 0
+    for job in jobs:
+        if job.arrays_path.is_file() and (
+            read_cache_key(job.table_path)
+            == job_cache_key(job, get_hand(job.hand_name).model_sha256)
+        ):
+            done += 1
+        elif job.name in failed_names:
+            failed += 1
+        elif job.table_path.is_file():
+            stale += 1
+        else:
+            pending += 1
+    state = combine_counts(done, pending, stale, failed)
+    detail = f"jobs {done}/{len(jobs)}"
+    return StageStatus("tactile", state, done, pending, stale, failed, detail)
+
+
+STAGE = Stage("tactile", _run, _line, _status)

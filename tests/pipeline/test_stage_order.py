@@ -6,14 +6,9 @@ from typing import get_args
 
 import pytest
 
-from graspdata.config import (
-    STAGE_READS,
-    ConfigError,
-    StageName,
-    parse_config,
-    stage_order_problem,
-)
+from graspdata.config import ConfigError, StageName, parse_config
 from graspdata.resources import pipelines_dir
+from graspdata.stages import STAGE_READS, stage_order_problem
 
 
 def _config(stages):

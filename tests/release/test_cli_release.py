@@ -108,4 +108,5 @@ def test_bad_options_are_one_line_errors(workdir, tmp_path):
     )
     assert bad_version.exit_code == 2 and "release.version" in bad_version.output
     no_objects = _invoke("filter", "-w", str(tmp_path / "empty"))
-    assert no_objects.exit_code == 2 and "no object table" in no_objects.output
+    assert no_objects.exit_code == 2 and "no such workdir" in no_objects.output
+    assert not (tmp_path / "empty").exists()  # a failed command creates no workdir

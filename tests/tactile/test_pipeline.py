@@ -9,6 +9,7 @@ from graspdata.checks import check_release
 from graspdata.cli.main import app
 from graspdata.config import load_config
 from graspdata.resources import pipeline_path
+from graspdata.runs.status import workdir_status
 from tests.tactile.conftest import OBJECT_IDS, build_container_workdir
 
 
@@ -63,3 +64,10 @@ image_height_px = 24
     report = check_release(release)
     assert report.ok, report.lines()
     assert "tactile" in result.output
+    statuses = {s.stage: s for s in workdir_status(tmp_path / "w", releases)}
+    assert set(statuses) == {"objects", "tactile"}
+    jobs = len(OBJECT_IDS) * 2  # objects x weight levels
+    assert (statuses["tactile"].state, statuses["tactile"].detail) == (
+        "done",
+        f"jobs {jobs}/{jobs}",
+    )
