@@ -10,12 +10,11 @@ from pathlib import Path
 from typing import Any
 
 from graspdata.config import ObjectSetConfig, ObjectsStageConfig
-from graspdata.executors import Executor, InlineExecutor
+from graspdata.executors import Executor
 from graspdata.objects import folders
 from graspdata.objects.processing import ObjectJob, ObjectOutcome, empty_record, process_object
 from graspdata.objects.sources import ObjectSource
 from graspdata.objects.table import objects_dir, read_records, write_table
-from graspdata.progress import progress_bar
 from graspdata.stage import (
     LastRun,
     Stage,
@@ -24,6 +23,7 @@ from graspdata.stage import (
     StageStatus,
     StatusContext,
 )
+from graspdata.tasks import run_tasks
 
 log = logging.getLogger(__name__)
 
@@ -110,17 +110,12 @@ def build_objects(
     out_dir = objects_dir(workdir)
     out_dir.mkdir(parents=True, exist_ok=True)
     jobs = [ObjectJob(s, config.processing, out_dir) for s in sources]
-    executor = executor or InlineExecutor()
-    outcomes: dict[int, ObjectOutcome] = {}
-    with progress_bar("objects", len(jobs), enabled=show_progress) as advance:
-        for result in executor.map_unordered(process_object, jobs):
-            if result.ok:
-                outcome = result.value
-            else:  # infrastructure failure: record it, keep going
-                outcome = _failed_outcome(sources[result.index], result.error or "unknown error")
-            outcomes[result.index] = outcome
-            _log_outcome(outcome)
-            advance()
+    results = run_tasks(process_object, jobs, executor, "objects", show_progress)
+    outcomes: dict[int, ObjectOutcome] = dict(results.values)
+    for index, error in results.errors.items():  # infrastructure failure: a rejected row
+        outcomes[index] = _failed_outcome(sources[index], error)
+    for index in sorted(outcomes):
+        _log_outcome(outcomes[index])
     summary = ObjectStageSummary()
     summary.records = [outcomes[i].record for i in range(len(jobs))]
     summary.cache_hits = sum(o.cache_hit for o in outcomes.values())

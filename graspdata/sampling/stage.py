@@ -20,13 +20,12 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path, sha256_json
 from graspdata.config import SampleStageConfig
-from graspdata.executors import Executor, InlineExecutor
+from graspdata.executors import Executor
 from graspdata.hands import HandSpec, get_hand
 from graspdata.hands.collision import PregraspCollisionChecker
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.processing import CLOUD_NAME
 from graspdata.objects.table import objects_dir, read_records
-from graspdata.progress import progress_bar
 from graspdata.sampling.sampler import CollisionTest, GraspCandidate, sample_candidates
 from graspdata.schemas import arrow_schema
 from graspdata.stage import (
@@ -38,6 +37,7 @@ from graspdata.stage import (
     combine_counts,
     parquet_rows,
 )
+from graspdata.tasks import run_tasks
 
 # Bump when sampling changes its output for the same inputs: invalidates caches.
 log = logging.getLogger(__name__)
@@ -182,16 +182,9 @@ def build_candidates(
         for r in records
     ]
     summary = SampleStageSummary()
-    executor = executor or InlineExecutor()
-    outcomes: dict[int, SampleOutcome] = {}
-    with progress_bar("sample", len(jobs), enabled=show_progress) as advance:
-        for result in executor.map_unordered(sample_object, jobs):
-            if result.ok and result.value is not None:
-                outcomes[result.index] = result.value
-            else:
-                summary.failures[jobs[result.index].object_id] = result.error or "unknown error"
-            advance()
-    summary.outcomes = [outcomes[i] for i in sorted(outcomes)]
+    results = run_tasks(sample_object, jobs, executor, "sample", show_progress)
+    summary.failures = {jobs[i].object_id: error for i, error in sorted(results.errors.items())}
+    summary.outcomes = results.in_order()
     summary.seconds = time.perf_counter() - start
     return summary
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import shutil
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -28,10 +27,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path, sha256_json
-from graspdata.executors import Executor, describe_exception
+from graspdata.executors import Executor, TaskResult, describe_exception
 from graspdata.hands import get_hand
 from graspdata.sampling.stage import CACHE_KEY_METADATA, read_cache_key
 from graspdata.schemas import arrow_schema
+from graspdata.tasks import run_tasks
 
 if TYPE_CHECKING:
     from graspdata.hands import HandSpec
@@ -222,13 +222,15 @@ class ChunkedRun:
 
 def run_chunked(
     objects: list[tuple[SimulateJob, str, int]],
-    executor: Executor,
+    executor: Executor | None,
     chunk_size: int | None,
-    advance: Callable[[int], None],
+    show_progress: bool = False,
+    already_done: int = 0,
 ) -> ChunkedRun:
     """Simulate ``(job, object_key, n_candidates)`` objects as chunks; merge each when done.
 
-    ``chunk_size`` None chooses ``default_chunk_size`` per object.
+    ``chunk_size`` None chooses ``default_chunk_size`` per object. The progress bar counts
+    trials, ``already_done`` of them cached before.
 
     A chunk's failure fails its object (its other chunks still run and stay on disk for a
     resume); the object is merged as soon as its last chunk is in, so a run killed later
@@ -245,16 +247,14 @@ def run_chunked(
     run = ChunkedRun({i: [] for i in remaining}, {})
     for index in [i for i, count in remaining.items() if count == 0]:
         merge_chunks(objects[index][0], objects[index][1], [])  # no candidates: empty file
-    for result in executor.map_unordered(simulate_chunk, tasks):
+
+    def collect(result: TaskResult[ChunkOutcome]) -> None:
         index = owner[result.index]
-        task = tasks[result.index]
         remaining[index] -= 1
         if result.ok and result.value is not None:
             run.chunks[index].append(result.value)
-            advance(result.value.n_trials)
         else:
             run.errors.setdefault(index, result.error or "unknown error")
-            advance(task.stop - task.start)
         if remaining[index] == 0 and index not in run.errors:
             job, key, _ = objects[index]
             ranges = sorted((c.start, c.stop) for c in run.chunks[index])
@@ -262,4 +262,16 @@ def run_chunked(
                 merge_chunks(job, key, ranges)
             except (OSError, RuntimeError, pa.ArrowException) as error:
                 run.errors[index] = describe_exception(error)
+
+    run_tasks(
+        simulate_chunk,
+        tasks,
+        executor,
+        "simulate",
+        show_progress,
+        weight=lambda task: task.stop - task.start,
+        unit="trials",
+        already_done=already_done,
+        on_result=collect,
+    )
     return run

@@ -23,11 +23,10 @@ import pyarrow.parquet as pq
 import trimesh
 
 from graspdata.atomic import sha256_json, write_json_atomic
-from graspdata.executors import Executor, InlineExecutor
+from graspdata.executors import Executor
 from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
 from graspdata.objects.mjcf import VISUAL_MESH, load_object_spec
 from graspdata.objects.table import objects_dir, read_records
-from graspdata.progress import progress_bar
 from graspdata.sampling.stage import candidates_dir, read_cache_key
 from graspdata.sim.chunks import (
     chunk_key,
@@ -290,12 +289,8 @@ def build_trials(
         else:
             n_candidates = pq.ParquetFile(job.candidates_path).metadata.num_rows
             pending.append((index, job, key, n_candidates))
-    total = sum(o.n_trials for o in outcomes.values()) + sum(p[3] for p in pending)
-    with progress_bar("simulate", total, enabled=show_progress, unit="trials") as advance:
-        advance(total - sum(p[3] for p in pending))
-        run = run_chunked(
-            [p[1:] for p in pending], executor or InlineExecutor(), chunk_size, advance
-        )
+    cached_trials = sum(o.n_trials for o in outcomes.values())
+    run = run_chunked([p[1:] for p in pending], executor, chunk_size, show_progress, cached_trials)
     for position, (index, job, _, _) in enumerate(pending):
         if position in run.errors:
             summary.failures[job.object_id] = run.errors[position]

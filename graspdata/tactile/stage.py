@@ -22,11 +22,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path, sha256_json
-from graspdata.executors import Executor, InlineExecutor
+from graspdata.executors import Executor
 from graspdata.hands import get_hand
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.table import objects_dir, read_records
-from graspdata.progress import progress_bar
 from graspdata.sampling.stage import CACHE_KEY_METADATA, read_cache_key
 from graspdata.schemas import arrow_schema
 from graspdata.tactile.cameras import Cameras
@@ -35,6 +34,7 @@ from graspdata.tactile.layout import TIME_ARRAY, TRIALS_SCHEMA, ZARR_ARRAYS
 from graspdata.tactile.protocol import TactileProtocol
 from graspdata.tactile.scene import build_tactile_scene
 from graspdata.tactile.trial import FailureReason, TrialRecord, TrialRunner, TrialSpec
+from graspdata.tasks import run_tasks
 from graspdata.trial_params import SimParams
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
@@ -335,15 +335,8 @@ def run_jobs(
     """Run every job (in parallel where the executor allows); failures are collected."""
     start = time.perf_counter()
     summary = TactileStageSummary()
-    executor = executor or InlineExecutor()
-    outcomes: dict[int, TactileOutcome] = {}
-    with progress_bar("tactile", len(jobs), enabled=show_progress) as advance:
-        for result in executor.map_unordered(run_job, jobs):
-            if result.ok and result.value is not None:
-                outcomes[result.index] = result.value
-            else:
-                summary.failures[jobs[result.index].name] = result.error or "unknown error"
-            advance()
-    summary.outcomes = [outcomes[i] for i in sorted(outcomes)]
+    results = run_tasks(run_job, jobs, executor, "tactile", show_progress)
+    summary.failures = {jobs[i].name: error for i, error in sorted(results.errors.items())}
+    summary.outcomes = results.in_order()
     summary.seconds = time.perf_counter() - start
     return summary
