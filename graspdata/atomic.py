@@ -50,6 +50,22 @@ def sha256_json(value: Any) -> str:
     return sha256_bytes(canonical_json(value).encode())
 
 
+# Temporary files and folders this process is writing right now. A worker told to stop
+# (SIGTERM, or its parent gone) removes them before it exits, so a stopped run leaves
+# nothing half-written behind, not even under a temporary name.
+_IN_PROGRESS: set[Path] = set()
+
+
+def remove_in_progress() -> None:
+    """Remove every temporary file or folder this process has not finished writing."""
+    for path in list(_IN_PROGRESS):
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+        _IN_PROGRESS.discard(path)
+
+
 @contextlib.contextmanager
 def atomic_path(target: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; on success move it onto ``target``.
@@ -61,12 +77,15 @@ def atomic_path(target: Path) -> Iterator[Path]:
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     tmp = Path(tmp_name)
+    _IN_PROGRESS.add(tmp)
     try:
         yield tmp
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        _IN_PROGRESS.discard(tmp)
 
 
 def write_bytes_atomic(target: Path, data: bytes) -> None:
@@ -87,12 +106,15 @@ def atomic_dir(target: Path) -> Iterator[Path]:
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    _IN_PROGRESS.add(tmp)
     try:
         yield tmp
         replace_dir(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    finally:
+        _IN_PROGRESS.discard(tmp)
 
 
 def replace_dir(source: Path, target: Path) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
@@ -25,6 +26,7 @@ from graspdata.executors import describe_exception, make_executor
 from graspdata.release.layout import DEFAULT_DATA_CARDS_DIR, DEFAULT_RELEASES_DIR
 from graspdata.runs.lock import workdir_lock
 from graspdata.runs.log import ObservedExecutor, RunLog
+from graspdata.runs.signals import signal_of
 from graspdata.runs.summary import PipelineSummary, stage_line
 from graspdata.stage import RESOLVED_CONFIG, StageContext
 from graspdata.stages import get_stage
@@ -109,6 +111,11 @@ def run_pipeline(
                         summary.results[name] = stage.run(context)
                 except Exception as error:
                     runlog.event("error", stage=name, error=describe_exception(error))
+                    raise
+                except KeyboardInterrupt as error:  # SIGINT, or SIGTERM (runs.signals)
+                    error.stage = name  # type: ignore[attr-defined]  # for the user's message
+                    signame = signal.Signals(signal_of(error)).name
+                    runlog.event("interrupted", stage=name, signal=signame)
                     raise
                 summary.stage_seconds[name] = time.perf_counter() - start
                 runlog.event("stage_end", stage=name, **stage_line(name, summary).log_fields())

@@ -85,7 +85,16 @@ def run_stage_command(
         )
     except WorkdirBusyError as error:
         raise fail(str(error)) from None
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (graspdata.runs.signals)
+        raise interrupted(error) from None
     return summary.results[stage]
+
+
+def interrupted(error: BaseException) -> typer.Exit:
+    """Print why the run stopped and return the Exit (128 + the signal) to raise."""
+    from graspdata.runs.signals import interrupted_message, signal_of
+
+    return fail(interrupted_message(error), code=128 + signal_of(error))
 
 
 def open_executor(kind: str, workers: int | None, address: str | None) -> Executor:

@@ -17,6 +17,7 @@ from graspdata.cli.common import (
     check_executor_options,
     configure_logging,
     fail,
+    interrupted,
     out,
 )
 
@@ -129,6 +130,8 @@ def run(
         )
     except (WorkdirBusyError, ReleaseError) as error:
         raise fail(str(error)) from None
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (graspdata.runs.signals)
+        raise interrupted(error) from None
     for table in summary_tables(summary):
         out.print(table)
     for published in summary.published_paths():
@@ -138,7 +141,10 @@ def run(
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point: SIGTERM stops a run the way Ctrl-C does."""
+    from graspdata.runs.signals import stop_on_sigterm
+
+    stop_on_sigterm()
     app()
 
 

@@ -54,8 +54,19 @@ class Executor(abc.ABC):
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release workers; the default holds nothing."""
 
+    def abort(self) -> None:
+        """Stop now (the run was interrupted): kill running tasks, drop queued ones.
+
+        What the killed tasks had written under temporary names is removed; what they
+        had finished stays, so the next run resumes from it.
+        """
+        self.close()
+
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc_info: Any) -> None:
-        self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc_info: Any) -> None:
+        if exc_type is not None and not issubclass(exc_type, Exception):
+            self.abort()  # KeyboardInterrupt, a signal, SystemExit: do not wait for tasks
+        else:
+            self.close()

@@ -4,15 +4,49 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import TypeVar
 
+from graspdata.atomic import remove_in_progress
 from graspdata.executors.base import Executor, TaskResult, describe_exception
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+
+# How often a worker checks that the process that started it still lives (s), and how
+# long a stopped worker may take to clean up before it is killed (s).
+PARENT_POLL_S = 0.5
+ABORT_GRACE_S = 2.0
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Set up a pool worker: the parent alone decides when to stop.
+
+    Ctrl-C reaches every process of the terminal's group, so workers ignore SIGINT and
+    the parent stops them. SIGTERM (from the parent's abort, or a scheduler) removes what
+    the worker was writing and exits at once. A thread watches the parent: when it is
+    gone (SIGKILL, a crash), the worker does the same within ``PARENT_POLL_S``.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _stop_worker)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _stop_worker(signum: int = signal.SIGTERM, frame: object = None) -> None:
+    remove_in_progress()
+    os._exit(128 + signum)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    _stop_worker()
 
 
 def default_workers() -> int:
@@ -63,7 +97,12 @@ class LocalProcessExecutor(Executor):
     def _get_pool(self) -> ProcessPoolExecutor:
         if self._pool is None:
             context = multiprocessing.get_context("spawn")
-            self._pool = ProcessPoolExecutor(max_workers=self._workers, mp_context=context)
+            self._pool = ProcessPoolExecutor(
+                max_workers=self._workers,
+                mp_context=context,
+                initializer=_worker_init,
+                initargs=(os.getpid(),),
+            )
         return self._pool
 
     def map_unordered(self, fn: Callable[[T], R], items: Sequence[T]) -> Iterator[TaskResult[R]]:
@@ -117,3 +156,21 @@ class LocalProcessExecutor(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def abort(self) -> None:
+        """SIGTERM every worker (each removes its temporary files and exits), kill the
+        ones still alive after ``ABORT_GRACE_S``, drop the queued tasks."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        deadline = time.monotonic() + ABORT_GRACE_S
+        for process in processes:
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                process.kill()
+                process.join(1.0)
+        pool.shutdown(wait=False, cancel_futures=True)

@@ -64,6 +64,7 @@ class RayExecutor(Executor):
         self.max_retries = max_retries
         self.retry_exceptions = retry_exceptions
         self._owns_connection = False
+        self._running: dict[Any, int] = {}  # in-flight task refs, cancelled by abort()
 
     def _connect(self) -> None:
         """Join ``address`` or start a local instance, unless Ray is already initialised."""
@@ -98,7 +99,7 @@ class RayExecutor(Executor):
         window = 2 * self.workers  # queued work keeps every CPU busy; bounded memory
         pending = list(range(len(items)))
         pending.reverse()
-        running: dict[Any, int] = {}
+        running = self._running
         while pending or running:
             while pending and len(running) < window:
                 index = pending.pop()
@@ -119,6 +120,16 @@ class RayExecutor(Executor):
             return TaskResult(
                 index, error=f"worker died after {self.max_retries} retries ({reason})"
             )
+
+    def abort(self) -> None:
+        """Cancel every task still in flight (force: its worker is killed), then close."""
+        for ref in list(self._running):
+            try:
+                self._ray.cancel(ref, force=True)
+            except Exception:  # noqa: BLE001 - already finished, or the cluster is gone
+                pass
+        self._running.clear()
+        self.close()
 
     def close(self) -> None:
         """Disconnect (and stop a local instance) if this executor connected."""

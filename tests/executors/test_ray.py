@@ -114,3 +114,28 @@ def test_the_cli_starts_and_stops_its_own_local_instance(tmp_path):
         assert shas[0] == shas[1]
     finally:
         shutil.rmtree(session, ignore_errors=True)
+
+
+def sleep_for(seconds: float) -> float:
+    import time
+
+    time.sleep(seconds)
+    return seconds
+
+
+def test_abort_cancels_the_tasks_in_flight(ray_instance):
+    """A stopped run (Ctrl-C, SIGTERM) cancels its Ray tasks instead of waiting for them."""
+    import time
+
+    executor = make_executor("ray", workers=2, max_retries=0)
+    results = executor.map_unordered(sleep_for, [0.0, 60.0, 60.0])
+    first = next(results)
+    assert first.ok and first.value == 0.0
+    in_flight = list(executor._running)
+    assert len(in_flight) == 2
+    started = time.monotonic()
+    executor.abort()
+    for ref in in_flight:
+        with pytest.raises(ray_instance.exceptions.RayError):  # cancelled, not finished
+            ray_instance.get(ref, timeout=30)
+    assert time.monotonic() - started < 10
