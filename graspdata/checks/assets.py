@@ -134,6 +134,25 @@ def check_assets(
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, manifest["hand"]["root_body"]) < 0:
         message = f"root_body {manifest['hand']['root_body']!r} is not a body of the model"
         report.add("assets", manifest["hand"]["mjcf"], message)
+    _check_hand_limits(model, manifest["hand"], report)
+
+
+def _check_hand_limits(model: object, hand: dict, report: CheckReport) -> None:
+    """The manifest's joint limits are the model's ranges (the joint-limits check trusts them)."""
+    lower, upper = hand.get("joint_lower_rad", []), hand.get("joint_upper_rad", [])
+    for index, name in enumerate(hand["joint_names"]):
+        try:
+            joint = model.joint(name)  # type: ignore[attr-defined]
+        except KeyError:
+            continue  # reported above
+        claimed = (lower[index], upper[index]) if index < min(len(lower), len(upper)) else None
+        actual = tuple(float(x) for x in joint.range)
+        if claimed is None or any(abs(c - a) > 1e-6 for c, a in zip(claimed, actual, strict=True)):
+            message = (
+                f"manifest hand limits of {name} {claimed} differ from the model's range "
+                f"({actual[0]:.6g}, {actual[1]:.6g}) rad"
+            )
+            report.add("assets", hand["mjcf"], message)
 
 
 def check_data_card(root: Path, report: CheckReport) -> None:

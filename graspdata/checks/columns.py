@@ -3,8 +3,9 @@
 ``graspdata.schemas.table_problems`` validates rows one by one with jsonschema, which
 is right for small tables but takes minutes for a million grasps. This module applies
 the same per-property keywords (``x-nullable``, ``enum``, ``pattern``, ``minLength``,
-``minimum``/``maximum`` and their exclusive forms, ``minItems``/``maxItems`` and
-``items`` bounds) with pyarrow compute, and reports the offending rows.
+``minimum``/``maximum`` and their exclusive forms, ``minItems``/``maxItems``, ``items``
+bounds, and null items where ``items`` admits no null: pandas writes a NaN inside a list
+as null) with pyarrow compute, and reports the offending rows.
 Cross-column rules (``allOf`` / ``if``-``then``) are not interpreted here; callers
 check those explicitly.
 """
@@ -118,6 +119,12 @@ def _array_rules(
             if count:
                 yield RuleViolation(name, f"{text} {spec[keyword]}", rows, count)
     items = spec.get("items", {})
+    if items and not _allows_null(items):
+        combined = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
+        values = pc.list_flatten(combined)
+        if values.null_count:
+            rows, count = _element_rows(combined, pc.is_null(values), limit)
+            yield RuleViolation(name, "has a null item", rows, count)
     if any(k in items for k in _BOUNDS):
         combined = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
         values = pc.list_flatten(combined)
@@ -128,6 +135,14 @@ def _array_rules(
                     yield RuleViolation(
                         name, f"has an item that {text} {items[keyword]}", rows, count
                     )
+
+
+def _allows_null(spec: dict[str, Any]) -> bool:
+    """Whether a JSON Schema (an array's ``items``) admits null."""
+    kinds = spec.get("type")
+    if kinds is None:
+        return "anyOf" in spec and any(_allows_null(option) for option in spec["anyOf"])
+    return kinds == "null" or (isinstance(kinds, list) and "null" in kinds)
 
 
 def rule_violations(table: pa.Table, name: str, limit: int = 5) -> list[RuleViolation]:

@@ -32,7 +32,7 @@ import zarr
 
 from graspdata.release import layout
 from graspdata.release.clouds import CLOUD_CHUNK_OBJECTS
-from graspdata.stream.columns import GraspArrays, read_split_row_groups
+from graspdata.stream.columns import GraspArrays, NullItemError, read_split_row_groups
 from graspdata.stream.release import Experience, Release, ReleaseFormatError
 from graspdata.transforms import Augmentation
 
@@ -93,13 +93,16 @@ class ExperienceReader:
         arrays: dict[int, GraspArrays] = {}
         for relpath, positions in by_file.items():
             groups = [experiences[p].row_groups[self.split] for p in positions]
-            read = read_split_row_groups(
-                self._part(relpath),
-                groups,
-                self.split,
-                self.only_successful,
-                len(self.release.joint_names),
-            )
+            try:
+                read = read_split_row_groups(
+                    self._part(relpath),
+                    groups,
+                    self.split,
+                    self.only_successful,
+                    len(self.release.joint_names),
+                )
+            except NullItemError as error:
+                raise ReleaseFormatError(f"{self.release.root / relpath}: {error}") from None
             arrays.update(zip(positions, read, strict=True))
         loaded = []
         for position, experience in enumerate(experiences):

@@ -151,14 +151,43 @@ def _selected_rows(table: pa.Table, split: str | None, only_successful: bool) ->
     return rows
 
 
+LIST_COLUMNS = ("wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
+
+
+class NullItemError(ValueError):
+    """A list column holds a null item: a value nobody can train on (NaN written by pandas)."""
+
+
+def check_null_items(table: pa.Table) -> None:
+    """Refuse a row group whose pose or θ lists hold a null item, naming grasp and column.
+
+    The common case costs nothing: an Arrow child array without a validity bitmap
+    counts no nulls. A row may be null as a whole (a released failure without a settled
+    grasp streams as NaN); an item inside a list may not.
+    """
+    for name in LIST_COLUMNS:
+        array = _single_chunk(table.column(name))
+        if not array.values.null_count:
+            continue
+        flat = pc.list_flatten(array)
+        if not flat.null_count:
+            continue  # the nulls lie outside this slice
+        nulls = np.flatnonzero(flat.is_null().to_numpy(zero_copy_only=False))
+        row = int(pc.list_parent_indices(array).to_numpy()[nulls[0]])
+        grasp_id = table.column("grasp_id")[row].as_py()
+        object_id = grasp_id.rsplit("-", 1)[0] if grasp_id else "?"
+        raise NullItemError(f"object {object_id}, grasp {grasp_id}: {name} has a null item")
+
+
 def grasp_arrays(
     table: pa.Table, split: str | None, only_successful: bool, n_joints: int
 ) -> GraspArrays:
     """The samples of ``split`` in a row-group table of ``SAMPLE_COLUMNS``.
 
     ``split`` None: the table holds only that split's rows (its ``split`` column may
-    then be absent).
+    then be absent). A null item in a list column raises ``NullItemError``.
     """
+    check_null_items(table)
     rows = _selected_rows(table, split, only_successful)
     return GraspArrays(
         grasp_id=widen_ascii(ascii_strings(table.column("grasp_id"))[rows]),

@@ -278,4 +278,47 @@ def open_release(path: str | Path, verify_hashes: bool = False) -> Release:
     _check_read_files(root, manifest, verify_hashes)
     objects = pq.read_table(root / manifest["layout"]["objects"])
     _check_objects(root, manifest, objects)
+    _check_null_items(root, manifest, objects)
     return Release(root, manifest, objects, sha256_bytes(data))
+
+
+def _check_null_items(root: Path, manifest: dict[str, Any], objects: pa.Table) -> None:
+    """Refuse null items in the list columns of objects.parquet and of every grasp part.
+
+    A grasp part is read only where its column statistics count nulls (a released
+    failure's null pose is counted too): a release of successes costs the footers alone.
+    """
+    from graspdata.stream.columns import LIST_COLUMNS, NullItemError, check_null_items
+
+    path = root / manifest["layout"]["objects"]
+    for name in ("extents_m", "hull_vertices"):
+        if name not in objects.column_names:
+            continue
+        column = objects.column(name).combine_chunks()
+        flat = pc.list_flatten(column)
+        if flat.null_count:
+            first = np.flatnonzero(flat.is_null().to_numpy(zero_copy_only=False))[0]
+            row = int(pc.list_parent_indices(column).to_numpy()[first])
+            object_id = objects.column("object_id")[row].as_py()
+            raise ReleaseFormatError(f"{path}: object {object_id}: {name} has a null item")
+    for relpath in manifest["layout"]["grasps"]:
+        parquet = pq.ParquetFile(root / relpath)
+        for group in range(parquet.metadata.num_row_groups):
+            if not _counts_nulls(parquet.metadata.row_group(group), LIST_COLUMNS):
+                continue
+            table = parquet.read_row_group(group, columns=["grasp_id", *LIST_COLUMNS])
+            try:
+                check_null_items(table)
+            except NullItemError as error:
+                raise ReleaseFormatError(f"{root / relpath}: {error}") from None
+
+
+def _counts_nulls(group: pq.RowGroupMetaData, columns: tuple[str, ...]) -> bool:
+    """Whether a row group's statistics count a null in one of ``columns`` (or cannot tell)."""
+    for index in range(group.num_columns):
+        chunk = group.column(index)
+        if chunk.path_in_schema.split(".", 1)[0] in columns:
+            stats = chunk.statistics
+            if stats is None or not stats.has_null_count or stats.null_count:
+                return True
+    return False

@@ -1,0 +1,258 @@
+"""Corruptions a careless script leaves behind: edit a release, then recompute its hashes.
+
+Every file hash in the manifest is right again, so only the content checks can catch
+each of these. Each must fail ``graspdata check`` with a message that names the problem
+and the place (the file, and the object or grasp where there is one). Grasp releases
+here; the visual-tactile kind in ``tests/tactile/test_hash_consistent_corruptions.py``.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+import zarr
+
+from graspdata.checks import check_release
+from graspdata.stream import ReleaseFormatError, open_release
+from tests.release.corrupt import (
+    PART,
+    load_manifest,
+    object_row_group,
+    replace_column,
+    rewrite_row_group,
+    save_manifest,
+)
+
+OBJECT = "mesh_boxes_small_box"
+
+
+def _edit_grasps(column: str, edit: Callable[[list], None]) -> Callable[[Path], None]:
+    """Change ``column`` of OBJECT's train row group with ``edit(values)``, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        def change(table: pa.Table) -> pa.Table:
+            values = table.column(column).to_pylist()
+            edit(values)
+            return replace_column(table, column, values)
+
+        rewrite_row_group(root, object_row_group(root, OBJECT), change)
+
+    return corrupt
+
+
+def _set_item(row: int, item: int, value: object) -> Callable[[list], None]:
+    def edit(values: list) -> None:
+        values[row][item] = value
+
+    return edit
+
+
+def _set_row(row: int, value: object) -> Callable[[list], None]:
+    def edit(values: list) -> None:
+        values[row] = value
+
+    return edit
+
+
+def _edit_objects(column: str, edit: Callable[[list], None]) -> Callable[[Path], None]:
+    def corrupt(root: Path) -> None:
+        path = root / "objects.parquet"
+        table = pq.read_table(path)
+        values = table.column(column).to_pylist()
+        edit(values)
+        pq.write_table(replace_column(table, column, values), path)
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _edit_manifest(edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    def corrupt(root: Path) -> None:
+        manifest = load_manifest(root)
+        edit(manifest)
+        save_manifest(root, manifest)
+
+    return corrupt
+
+
+def _edit_cloud(root: Path) -> None:
+    points = zarr.open_array(root / "clouds.zarr" / "points", mode="r+")
+    points[0, 0, 0] = np.nan
+    save_manifest(root, load_manifest(root))
+
+
+def _bump_count(manifest: dict) -> None:
+    manifest["counts"]["grasps"]["train"] += 1
+
+
+def _swap_order(manifest: dict) -> None:
+    order = manifest["experience_order"]
+    order[0], order[1] = order[1], order[0]
+
+
+def _rename_joint(manifest: dict) -> None:
+    manifest["hand"]["joint_names"][0] = "thumb_jX"
+
+
+def _grow_limit(manifest: dict) -> None:
+    manifest["hand"]["joint_upper_rad"][5] = 3.0  # the model says 1.4835
+
+
+def _duplicate_grasp(values: list) -> None:
+    values[1] = values[0]
+
+
+def _shrink_train(values: list) -> None:
+    values[0] = values[0] - 1
+
+
+# (kind, corruption, check that must fail, words its message must hold, names a grasp)
+CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
+    (
+        "null inside joint_angles",
+        _edit_grasps("joint_angles", _set_item(0, 2, None)),
+        "table-schemas",
+        "joint_angles has a null item",
+        True,
+    ),
+    (
+        "null inside the wrist quaternion",
+        _edit_grasps("wrist_quaternion_wxyz", _set_item(1, 0, None)),
+        "table-schemas",
+        "wrist_quaternion_wxyz has a null item",
+        True,
+    ),
+    (
+        "null inside the pre-grasp translation",
+        _edit_grasps("pregrasp_wrist_translation", _set_item(0, 1, None)),
+        "table-schemas",
+        "pregrasp_wrist_translation has a null item",
+        True,
+    ),
+    (
+        "null inside the closing target",
+        _edit_grasps("target_joint_angles", _set_item(2, 7, None)),
+        "table-schemas",
+        "target_joint_angles has a null item",
+        True,
+    ),
+    (
+        "a success without its settled θ",
+        _edit_grasps("joint_angles", _set_row(0, None)),
+        "outcomes",
+        "joint_angles is null for this outcome",
+        True,
+    ),
+    (
+        "NaN in a translation",
+        _edit_grasps("wrist_translation", _set_item(0, 0, float("nan"))),
+        "finite-values",
+        "wrist_translation is NaN or Inf",
+        True,
+    ),
+    (
+        "a non-unit quaternion",
+        _edit_grasps("wrist_quaternion_wxyz", _set_row(0, [0.5, 0.5, 0.0, 0.0])),
+        "quaternions",
+        "",
+        True,
+    ),
+    (
+        "a joint beyond its limit",
+        _edit_grasps("joint_angles", _set_item(0, 5, 2.5)),
+        "joint-limits",
+        "index_j1 outside",
+        True,
+    ),
+    (
+        "a grasp id twice",
+        _edit_grasps("grasp_id", _duplicate_grasp),
+        "split-unique",
+        "",
+        True,
+    ),
+    (
+        "null inside an object's extents",
+        _edit_objects("extents_m", _set_item(0, 1, None)),
+        "table-schemas",
+        "extents_m/1: None is not of type 'number'",
+        False,
+    ),
+    (
+        "an object's split size",
+        _edit_objects("n_train", _shrink_train),
+        "counts",
+        "n_train/n_val/n_test",
+        False,
+    ),
+    ("the manifest's grasp count", _edit_manifest(_bump_count), "counts", "counts.grasps", False),
+    (
+        "the experience order",
+        _edit_manifest(_swap_order),
+        "experience-order",
+        "",
+        False,
+    ),
+    (
+        "a joint name of the hand block",
+        _edit_manifest(_rename_joint),
+        "assets",
+        "joints ['thumb_jX'] of manifest hand.joint_names are not in the model",
+        False,
+    ),
+    (
+        "a joint limit of the hand block",
+        _edit_manifest(_grow_limit),
+        "assets",
+        "index_j1",
+        False,
+    ),
+    ("NaN in a cloud", _edit_cloud, "finite-values", "clouds.zarr", False),
+]
+
+
+@pytest.mark.parametrize(("kind", "corrupt", "check", "words", "names_grasp"), CASES)
+def test_a_rehashed_corruption_fails_the_check_by_name(
+    release, tmp_path, kind, corrupt, check, words, names_grasp
+):
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    corrupt(root)
+    report = check_release(root)
+    assert not report.problems_of("file-hashes"), "the corruption must be hash-consistent"
+    problems = report.problems_of(check)
+    assert problems, f"{kind}: {check} passed; report: {report.lines()}"
+    assert any(words in str(p) for p in problems), [str(p) for p in problems]
+    if names_grasp:
+        assert any(p.grasp_id and p.grasp_id.startswith(OBJECT) for p in problems)
+        assert any(p.file == PART for p in problems)
+
+
+def test_there_are_at_least_fifteen_kinds():
+    assert len(CASES) >= 15  # plus the visual-tactile kinds in tests/tactile
+
+
+def test_the_reader_refuses_a_null_item_with_the_same_message(release, tmp_path):
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    _edit_grasps("joint_angles", _set_item(0, 2, None))(root)
+    problem = check_release(root).problems_of("table-schemas")[0]
+    with pytest.raises(ReleaseFormatError) as error:
+        open_release(root)
+    assert f"{PART}: object {OBJECT}, grasp {problem.grasp_id}" in str(error.value)
+    assert "joint_angles has a null item" in str(error.value)
+
+
+def test_the_stream_refuses_a_null_item_it_reads(release):
+    from graspdata.stream.columns import NullItemError, grasp_arrays
+
+    table = pq.ParquetFile(release / PART).read_row_group(0)
+    angles = table.column("joint_angles").to_pylist()
+    angles[3][0] = None
+    table = replace_column(table, "joint_angles", angles)
+    with pytest.raises(NullItemError, match=r"grasp .*-\d{6}: joint_angles has a null item"):
+        grasp_arrays(table, None, False, len(angles[0]))
