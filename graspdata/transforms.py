@@ -33,6 +33,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from graspdata.rotations import quaternion_multiply
+
 JITTER_SIGMA_M = 0.005
 JITTER_CLIP_M = 0.025
 DROPOUT_MAX_RATIO = 0.2
@@ -109,21 +111,6 @@ def rotations_zyx(angles_xyz_rad: ArrayLike) -> Rotations:
 def random_rotations(rng: np.random.Generator, count: int) -> Rotations:
     """``count`` rotations Rz·Ry·Rx with every angle drawn from U(0, 2π) (seed 000, Eq. 6)."""
     return rotations_zyx(rng.uniform(0.0, 2.0 * math.pi, size=(count, 3)))
-
-
-def quaternion_multiply(left_wxyz: np.ndarray, right_wxyz: np.ndarray) -> np.ndarray:
-    """Hamilton product ``left ⊗ right`` row by row (the rotation ``right`` then ``left``)."""
-    w1, x1, y1, z1 = np.moveaxis(np.asarray(left_wxyz, dtype=np.float64), -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(np.asarray(right_wxyz, dtype=np.float64), -1, 0)
-    return np.stack(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ],
-        axis=-1,
-    )
 
 
 class PosedClouds(NamedTuple):

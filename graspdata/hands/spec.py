@@ -17,6 +17,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from graspdata.rotations import quat_to_matrix
+
 HAND_METADATA_FILE = "hand.json"
 PALM_NAME = "palm"
 
@@ -158,7 +160,7 @@ def load_hand_spec(hand_dir: Path) -> HandSpec:
     joint_names = tuple(metadata["joint_names"])
     actuator_names = tuple(metadata["actuator_names"])
     palm_pos, palm_quat = _palm_frame(model, metadata["palm_site"], metadata["root_body"])
-    palm_rotation = _quat_to_matrix(palm_quat)
+    palm_rotation = quat_to_matrix(palm_quat)
     return HandSpec(
         name=metadata["name"],
         version=metadata["version"],
@@ -201,12 +203,6 @@ def _palm_frame(
     pos = tuple(float(v) for v in site.pos)
     quat = tuple(float(v) for v in site.quat)
     return pos, quat  # type: ignore[return-value]
-
-
-def _quat_to_matrix(quat_wxyz: tuple[float, ...]) -> np.ndarray:
-    matrix = np.zeros(9)
-    mujoco.mju_quat2Mat(matrix, np.asarray(quat_wxyz, dtype=float))
-    return matrix.reshape(3, 3)
 
 
 def _joint_couplings(

@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path, sha256_file
 from graspdata.release import layout
+from graspdata.rotations import quaternion_matrices
 from graspdata.schemas import arrow_schema
 
 QUALITIES = "grasps/qualities/flex"
@@ -44,19 +45,6 @@ _STRING = h5py.string_dtype("utf-8")
 
 class InteropError(ValueError):
     """A file that cannot be exported or imported; the message names it."""
-
-
-def quaternion_matrices(quaternions_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) in (w, x, y, z) order."""
-    w, x, y, z = np.moveaxis(np.asarray(quaternions_wxyz, dtype=np.float64), -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
 
 
 def _fixed_matrix(column: pa.ChunkedArray | pa.Array, width: int, fill: float) -> np.ndarray:

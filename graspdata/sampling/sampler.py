@@ -26,6 +26,7 @@ import numpy as np
 
 from graspdata.config import SampleStageConfig
 from graspdata.hands import HandSpec
+from graspdata.rotations import axis_angle_matrix, matrix_to_quat
 from graspdata.sampling.grasp_types import GRASP_TYPES, GraspType
 
 
@@ -83,20 +84,6 @@ def _perpendicular(axis: np.ndarray, hint: np.ndarray) -> np.ndarray | None:
     return projected / norm if norm > 1e-3 else None
 
 
-def _axis_angle_matrix(axis: np.ndarray, angle_rad: float) -> np.ndarray:
-    quat = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(quat, np.asarray(axis, dtype=np.float64), angle_rad)
-    matrix = np.zeros(9)
-    mujoco.mju_quat2Mat(matrix, quat)
-    return matrix.reshape(3, 3)
-
-
-def _matrix_to_quat(matrix: np.ndarray) -> np.ndarray:
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(matrix).reshape(9))
-    return quat if quat[0] >= 0 else -quat  # one of the two equal quaternions, w >= 0
-
-
 def palm_rotation(
     approach: np.ndarray, long_axis: np.ndarray, config: SampleStageConfig, rng: np.random.Generator
 ) -> np.ndarray:
@@ -113,9 +100,9 @@ def palm_rotation(
     roll = rng.uniform(-config.roll_jitter_rad, config.roll_jitter_rad)
     pitch, yaw = rng.uniform(-config.tilt_jitter_rad, config.tilt_jitter_rad, size=2)
     local = (
-        _axis_angle_matrix(np.array([0.0, 0.0, 1.0]), roll)
-        @ _axis_angle_matrix(np.array([0.0, 1.0, 0.0]), pitch)
-        @ _axis_angle_matrix(np.array([1.0, 0.0, 0.0]), yaw)
+        axis_angle_matrix(np.array([0.0, 0.0, 1.0]), roll)
+        @ axis_angle_matrix(np.array([0.0, 1.0, 0.0]), pitch)
+        @ axis_angle_matrix(np.array([1.0, 0.0, 0.0]), yaw)
     )
     return frame @ local
 
@@ -128,7 +115,7 @@ def wrist_pose_from_palm(
     mujoco.mju_quat2Mat(palm_in_wrist, np.asarray(hand.palm_quat_wxyz, dtype=np.float64))
     wrist_rotation = palm_rotation_matrix @ palm_in_wrist.reshape(3, 3).T
     wrist_translation = palm_position_m - wrist_rotation @ np.asarray(hand.palm_pos_m)
-    return wrist_translation, _matrix_to_quat(wrist_rotation)
+    return wrist_translation, matrix_to_quat(wrist_rotation, positive_w=True)
 
 
 def _joint_vector(

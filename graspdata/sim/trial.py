@@ -30,6 +30,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from graspdata.rotations import axis_angle_quat, inverse, multiply, rotate
 from graspdata.sim.scene import Scene
 
 _UNSTABLE_WARNINGS = np.array(
@@ -187,8 +188,8 @@ class _Trial:
         quat_in_object = np.asarray(candidate.wrist_quat_wxyz, dtype=float)
         quat_in_object /= np.linalg.norm(quat_in_object)
         self.world_from_object = _palm_down_rotation(scene, quat_in_object)
-        self.wrist_start_pos = _rotate(self.world_from_object, np.asarray(candidate.wrist_pos_m))
-        self.wrist_quat = _quat_mul(self.world_from_object, quat_in_object)
+        self.wrist_start_pos = rotate(self.world_from_object, np.asarray(candidate.wrist_pos_m))
+        self.wrist_quat = multiply(self.world_from_object, quat_in_object, normalize=True)
         self.object_start_pose: tuple[np.ndarray, np.ndarray] | None = None
         self.reference_pose: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -440,7 +441,7 @@ class _Trial:
         hand = self.scene.hand
         approach, reference = np.asarray(hand.approach_axis), np.asarray(hand.reference_axis)
         local = (approach, reference, np.cross(approach, reference))[index]
-        return _rotate(self.wrist_quat, local)
+        return rotate(self.wrist_quat, local)
 
     def _object_world_pose(self) -> tuple[np.ndarray, np.ndarray]:
         body = self.scene.object_body_id
@@ -538,30 +539,15 @@ def _cosine_ramp(n_steps: int) -> np.ndarray:
 
 def _palm_down_rotation(scene: Scene, wrist_quat_wxyz: np.ndarray) -> np.ndarray:
     """World-from-object rotation (w-x-y-z) that makes the pre-grasp's approach axis point down."""
-    approach = _rotate(wrist_quat_wxyz, np.asarray(scene.hand.approach_axis))
+    approach = rotate(wrist_quat_wxyz, np.asarray(scene.hand.approach_axis))
     axis = np.cross(approach, _WORLD_DOWN)
     sin_angle = np.linalg.norm(axis)
     cos_angle = float(np.dot(approach, _WORLD_DOWN))
     if sin_angle < 1e-9:
         axis, sin_angle = np.array([1.0, 0.0, 0.0]), 0.0
-    quat = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(
-        quat, axis / max(np.linalg.norm(axis), 1e-12), np.arctan2(sin_angle, cos_angle)
+    return axis_angle_quat(
+        axis / max(np.linalg.norm(axis), 1e-12), np.arctan2(sin_angle, cos_angle)
     )
-    return quat
-
-
-def _rotate(quat_wxyz: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    out = np.zeros(3)
-    mujoco.mju_rotVecQuat(out, np.asarray(vector, dtype=float), np.asarray(quat_wxyz, dtype=float))
-    return out
-
-
-def _quat_mul(a_wxyz: np.ndarray, b_wxyz: np.ndarray) -> np.ndarray:
-    out = np.zeros(4)
-    mujoco.mju_mulQuat(out, np.asarray(a_wxyz, dtype=float), np.asarray(b_wxyz, dtype=float))
-    mujoco.mju_normalize4(out)
-    return out
 
 
 def _relative_pose(
@@ -569,9 +555,10 @@ def _relative_pose(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``pose`` (world) expressed in ``frame`` (world): frame⁻¹ · pose."""
     frame_pos, frame_quat = frame
-    inverse = np.zeros(4)
-    mujoco.mju_negQuat(inverse, frame_quat)
-    return _rotate(inverse, pose[0] - frame_pos), _quat_mul(inverse, pose[1])
+    frame_inverse = inverse(frame_quat)
+    return rotate(frame_inverse, pose[0] - frame_pos), multiply(
+        frame_inverse, pose[1], normalize=True
+    )
 
 
 def _pose_distance(

@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from graspdata.hands.spec import HandSpec
+from graspdata.rotations import matrix_to_quat
 from graspdata.sampling.grasp_types import GRASP_TYPES
 from graspdata.sim.scene import Scene
 from graspdata.sim.trial import free_path_distance_m
@@ -114,12 +115,6 @@ def hand_rotation(hand: HandSpec, normal: np.ndarray, fingers: np.ndarray) -> np
     return in_world @ in_hand.T
 
 
-def _quat(rotation: np.ndarray) -> np.ndarray:
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation).reshape(9))
-    return quat
-
-
 def lowest_point_m(
     scene: Scene,
     scratch: mujoco.MjData,
@@ -134,7 +129,7 @@ def lowest_point_m(
     """
     model, adr = scene.model, scene.root_qpos_adr
     scratch.qpos[adr : adr + 3] = -rotation @ grasp_point_in_hand_m
-    scratch.qpos[adr + 3 : adr + 7] = _quat(rotation)
+    scratch.qpos[adr + 3 : adr + 7] = matrix_to_quat(rotation)
     scratch.qpos[scene.joint_qpos_adr] = theta
     mujoco.mj_kinematics(model, scratch)
     return float(collision_points(model, scratch, geom_ids)[:, 2].min())
@@ -214,7 +209,7 @@ def plan_grasp(
     extents = bbox_max_m - bbox_min_m
     normal, fingers = direction_axes(direction, extents)
     rotation = hand_rotation(hand, normal, fingers)
-    quat = _quat(rotation)
+    quat = matrix_to_quat(rotation)
     half_along_normal = float(np.abs(extents / 2 @ normal))
     start_depth = half_along_normal + protocol.approach_distance_m
     half_along_fingers = float(np.abs(extents / 2 @ fingers))

@@ -26,6 +26,7 @@ import numpy as np
 
 from graspdata.hands.assembly import OBJECT_BODY, hand_object_spec
 from graspdata.hands.spec import HandSpec
+from graspdata.rotations import frame_quat
 from graspdata.sim.scene import Scene, SimParams, compile_scene
 from graspdata.tactile.layout import VIEWS
 from graspdata.tactile.taxels import TaxelLayout, add_taxels, taxel_sensor_name
@@ -187,10 +188,7 @@ def look_at_quat(position_m: np.ndarray, target_m: np.ndarray) -> np.ndarray:
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     up = np.cross(right, forward)
-    frame = np.column_stack([right, up, -forward])  # cameras look along -z, y up
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(frame).reshape(9))
-    return quat
+    return frame_quat(right, up, -forward)  # cameras look along -z, y up
 
 
 @dataclass(frozen=True, eq=False)

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from graspdata.hands.spec import PALM_NAME, HandSpec
+from graspdata.rotations import frame_quat
 
 PHALANGES = ("proximal", "medial", "distal")
 TAXEL_GROUP = 5  # site group: not drawn with the hand's own sites (group 4)
@@ -123,10 +124,7 @@ def _frame_quat(normal: np.ndarray, along: np.ndarray) -> np.ndarray:
     z = normal / np.linalg.norm(normal)
     x = along - np.dot(along, z) * z
     x /= np.linalg.norm(x)
-    quat = np.zeros(4)
-    frame = np.column_stack([x, np.cross(z, x), z])
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(frame).reshape(9))
-    return quat
+    return frame_quat(x, np.cross(z, x), z)
 
 
 def _pad_taxels(finger: str, pad: PadGrid) -> list[_Taxel]:
