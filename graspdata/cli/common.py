@@ -13,6 +13,7 @@ from graspdata.console import console, out, styled
 if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
     from graspdata.executors import Executor
+    from graspdata.runs.summary import PipelineSummary
 
 __all__ = ["console", "out", "fail", "configure_logging", "State"]
 
@@ -52,6 +53,40 @@ def check_executor_options(kind: str, address: str | None) -> None:
         raise fail("--executor ray needs Ray: pip install 'graspdata[ray]'", code=2)
 
 
+def run_command(
+    config: PipelineConfig,
+    workdir: Path,
+    workers: int | None = None,
+    executor_kind: str = "local",
+    address: str | None = None,
+    **context: Any,
+) -> PipelineSummary:
+    """Run a command's stages through the runner, which takes the workdir lock, writes the
+    run log and owns the executor; a busy workdir or a signal becomes a one-line error.
+
+    ``context`` goes to ``run_pipeline`` (``stages``, ``releases_dir``, ``data_cards_dir``,
+    ``chunk_size``, ``options``).
+    """
+    from graspdata.pipeline import run_pipeline
+    from graspdata.runs.lock import WorkdirBusyError
+
+    check_executor_options(executor_kind, address)
+    try:
+        return run_pipeline(
+            config,
+            workdir,
+            workers=workers,
+            executor_kind=executor_kind,
+            show_progress=State.show_progress(),
+            address=address,
+            **context,
+        )
+    except WorkdirBusyError as error:
+        raise fail(str(error)) from None
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (graspdata.runs.signals)
+        raise interrupted(error) from None
+
+
 def run_stage_command(
     config: PipelineConfig,
     stage: str,
@@ -61,32 +96,12 @@ def run_stage_command(
     address: str | None = None,
     **context: Any,
 ) -> Any:
-    """Run one stage as a single-stage command: through the runner, which takes the
-    workdir lock, writes the run log and owns the executor. Returns the stage's result.
-
-    ``context`` goes to the runner (``releases_dir``, ``data_cards_dir``, ``options``).
-    """
-    from graspdata.pipeline import run_pipeline
-    from graspdata.runs.lock import WorkdirBusyError
-
-    check_executor_options(executor_kind, address)
+    """Run one stage as a single-stage command (``run_command``); returns its result."""
     if stage != "objects" and not Path(workdir).is_dir():
         raise fail(f"{workdir}: no such workdir (build objects into it first)", code=2)
-    try:
-        summary = run_pipeline(
-            config,
-            workdir,
-            workers=workers,
-            executor_kind=executor_kind,
-            show_progress=State.show_progress(),
-            address=address,
-            stages=[stage],
-            **context,
-        )
-    except WorkdirBusyError as error:
-        raise fail(str(error)) from None
-    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (graspdata.runs.signals)
-        raise interrupted(error) from None
+    summary = run_command(
+        config, workdir, workers, executor_kind, address, stages=[stage], **context
+    )
     return summary.results[stage]
 
 

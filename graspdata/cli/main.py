@@ -11,14 +11,12 @@ from graspdata import __version__
 from graspdata.cli.common import (
     AddressOption,
     ExecutorOption,
-    State,
     WorkdirOption,
     WorkersOption,
-    check_executor_options,
     configure_logging,
     fail,
-    interrupted,
     out,
+    run_command,
 )
 
 app = typer.Typer(
@@ -99,10 +97,8 @@ def run(
 ) -> None:
     """Run the stages a pipeline config lists, in order; rerun to resume or update."""
     from graspdata.config import ConfigError, load_config
-    from graspdata.pipeline import run_pipeline
     from graspdata.release.writer import ReleaseError
     from graspdata.resources import pipeline_path
-    from graspdata.runs.lock import WorkdirBusyError
     from graspdata.runs.summary import summary_tables
 
     try:
@@ -115,23 +111,19 @@ def run(
         config = load_config(path)
     except (ConfigError, FileNotFoundError) as error:
         raise fail(str(error), code=2) from None
-    check_executor_options(executor, address)
     try:
-        summary = run_pipeline(
+        summary = run_command(
             config,
             workdir,
-            workers=workers,
-            executor_kind=executor,
-            show_progress=State.show_progress(),
-            address=address,
+            workers,
+            executor,
+            address,
             chunk_size=chunk_size,
             releases_dir=releases,
             data_cards_dir=data_cards,
         )
-    except (WorkdirBusyError, ReleaseError) as error:
+    except ReleaseError as error:
         raise fail(str(error)) from None
-    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (graspdata.runs.signals)
-        raise interrupted(error) from None
     for table in summary_tables(summary):
         out.print(table)
     for published in summary.published_paths():

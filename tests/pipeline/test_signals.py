@@ -38,14 +38,24 @@ def config_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def uninterrupted_sha(config_file: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
     root = tmp_path_factory.mktemp("plain")
+    _run_to_the_end(config_file, root)
+    return _published_sha(root)
+
+
+def _run_to_the_end(config: Path, root: Path) -> None:
     done = subprocess.run(
-        [*GRASPDATA, "run", str(config_file), "-w", str(root / "w"), "-j", "2"],
+        [*GRASPDATA, "run", str(config), "-w", str(root / "w"), "-j", "2"],
         cwd=root,
         capture_output=True,
         text=True,
     )
     assert done.returncode == 0, done.stdout + done.stderr
-    return _published_sha(root)
+
+
+def _resume_to(expected_sha: str, config: Path, root: Path) -> None:
+    """Rerun the stopped run to its end; it must publish the uninterrupted release."""
+    _run_to_the_end(config, root)
+    assert _published_sha(root) == expected_sha
 
 
 def _published_sha(root: Path) -> str:
@@ -131,15 +141,7 @@ def test_a_signal_stops_the_workers_and_the_run_resumes(
     events = read_events(run_logs(tmp_path / "w")[-1])
     assert events[-1]["event"] == "interrupted" and events[-1]["signal"] == name
     assert not list((tmp_path / "w").rglob("*.tmp"))
-
-    resumed = subprocess.run(
-        [*GRASPDATA, "run", str(config_file), "-w", str(tmp_path / "w"), "-j", "2"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-    )
-    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
-    assert _published_sha(tmp_path) == uninterrupted_sha
+    _resume_to(uninterrupted_sha, config_file, tmp_path)
 
 
 def test_workers_of_a_killed_run_exit_by_themselves(config_file, uninterrupted_sha, tmp_path):
@@ -149,11 +151,4 @@ def test_workers_of_a_killed_run_exit_by_themselves(config_file, uninterrupted_s
     process.wait(timeout=10)
     assert _gone_within(workers, 3.0), "pool workers outlived their run"
     assert not list((tmp_path / "w").rglob("*.tmp"))
-    resumed = subprocess.run(
-        [*GRASPDATA, "run", str(config_file), "-w", str(tmp_path / "w"), "-j", "2"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-    )
-    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
-    assert _published_sha(tmp_path) == uninterrupted_sha
+    _resume_to(uninterrupted_sha, config_file, tmp_path)
