@@ -168,3 +168,15 @@ def test_scales_files_are_read_and_checked(tmp_path):
     bad.write_text("file,factor\na,1\n")
     with pytest.raises(ValueError, match="needs the columns name,scale"):
         read_scales(bad)
+
+
+def test_an_inertia_that_is_not_positive_definite_is_a_reason_not_a_crash():
+    """A mesh that is no closed solid (here inside out) must not reach MuJoCo's compiler."""
+    from graspdata.objects.processing import _mass_properties
+    from graspdata.objects.sources import ObjectSource
+
+    inside_out = trimesh.creation.box((0.03, 0.1, 0.15))
+    inside_out.invert()
+    source = ObjectSource("o", "o", "mesh-dir", "mesh", "o.stl")
+    with pytest.raises(MeshRejected, match="inertia is not positive definite"):
+        _mass_properties(inside_out, source, CONFIG)
