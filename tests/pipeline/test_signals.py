@@ -24,7 +24,7 @@ from tests.pipeline.tiny import tiny_toml, write_meshes
 
 pytestmark = pytest.mark.slow  # several real runs of the tiny pipeline
 GRASPDATA = [sys.executable, "-m", "graspdata.cli.main", "--quiet"]
-CANDIDATES = 120  # enough that the simulation stage is still running when signalled
+CANDIDATES = 80  # enough that the simulation stage is still running when signalled
 
 
 @pytest.fixture(scope="module")
