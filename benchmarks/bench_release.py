@@ -34,9 +34,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.releas
 from graspdata.checks import check_release  # noqa: E402
 from graspdata.config import ObjectSetConfig, ObjectsStageConfig, parse_config  # noqa: E402
 from graspdata.objects.stage import build_objects  # noqa: E402
-from graspdata.objects.table import objects_dir, read_records, write_table  # noqa: E402
+from graspdata.objects.table import read_records, write_table  # noqa: E402
 from graspdata.release import layout  # noqa: E402
 from graspdata.release.stage import run_release_stage  # noqa: E402
+from graspdata.workdir import objects_dir
 from tests.release.synthetic import fast_processing, write_synthetic_trials  # noqa: E402
 
 

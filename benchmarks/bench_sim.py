@@ -74,12 +74,13 @@ from graspdata.hands import HandSpec, get_hand
 from graspdata.objects.mjcf import VISUAL_MESH, load_object_spec
 from graspdata.objects.processing import CLOUD_NAME
 from graspdata.objects.stage import build_objects
-from graspdata.objects.table import objects_dir, read_records
+from graspdata.objects.table import read_records
 from graspdata.sampling.sampler import GraspCandidate, sample_candidates
 from graspdata.sampling.stage import pregrasp_collision_test
 from graspdata.sim import Scene, SimParams, TrialInput, TrialResult, build_scene, run_trial
 from graspdata.sim import trial as trial_module
 from graspdata.sim.penetration import PenetrationTarget, grasp_penetration
+from graspdata.workdir import objects_dir
 
 QUICK = {"objects": 3, "candidates": 40, "repeats": 3, "bound_steps": 1000, "held_grasps": 3}
 FULL = {"objects": 6, "candidates": 120, "repeats": 3, "bound_steps": 2000, "held_grasps": 5}

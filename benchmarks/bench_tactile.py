@@ -32,7 +32,7 @@ from graspdata.executors import make_executor
 from graspdata.objects.stage import build_objects
 from graspdata.resources import pipeline_path
 from graspdata.tactile.run import run_tactile_stage
-from graspdata.tactile.stage import tactile_dir
+from graspdata.workdir import tactile_dir
 
 
 def _children_cpu_s() -> float:

@@ -20,9 +20,6 @@ if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
     from graspdata.executors import Executor
 
-# The resolved config of the last ``graspdata run``, in the workdir.
-RESOLVED_CONFIG = "pipeline.resolved.json"
-
 
 @dataclass(frozen=True)
 class StageContext:

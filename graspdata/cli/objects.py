@@ -147,7 +147,8 @@ def show(
     size: int = typer.Option(480, "--size", min=64, max=2048, help="Panel size in pixels."),
 ) -> None:
     """Print one object's record; with --png, render its mesh and hulls."""
-    from graspdata.objects.table import objects_dir, read_records
+    from graspdata.objects.table import read_records
+    from graspdata.workdir import objects_dir
 
     record = next((r for r in read_records(workdir) if r["object_id"] == object_id), None)
     if record is None:

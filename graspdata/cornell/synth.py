@@ -87,8 +87,9 @@ from graspdata.cornell.antipodal import describe as describe_grasping
 from graspdata.cornell.camera import BASE_FRAME_TEXT, Camera
 from graspdata.cornell.scene import RestingPose, TableScene, session_appearance
 from graspdata.cornell.writer import CornellRecord, CornellWriter
-from graspdata.objects.table import objects_dir, read_records
+from graspdata.objects.table import read_records
 from graspdata.progress import progress_bar
+from graspdata.workdir import objects_dir
 
 SYNTH_FORMAT = "graspdata.cornell.synth/1"
 SYNTH_VERSION = 1  # bump when the same inputs would give different files

@@ -14,7 +14,7 @@ from graspdata.executors import Executor
 from graspdata.objects import folders
 from graspdata.objects.processing import ObjectJob, ObjectOutcome, empty_record, process_object
 from graspdata.objects.sources import ObjectSource
-from graspdata.objects.table import objects_dir, read_records, write_table
+from graspdata.objects.table import read_records, write_table
 from graspdata.stage import (
     LastRun,
     Stage,
@@ -24,6 +24,7 @@ from graspdata.stage import (
     StatusContext,
 )
 from graspdata.tasks import run_tasks
+from graspdata.workdir import objects_dir
 
 log = logging.getLogger(__name__)
 

@@ -10,14 +10,10 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path
 from graspdata.schemas import arrow_schema
+from graspdata.workdir import objects_dir
 
 TABLE_NAME = "objects.parquet"
 SCHEMA_NAME = "objects"
-
-
-def objects_dir(workdir: Path) -> Path:
-    """Folder of the object stage inside a workdir."""
-    return Path(workdir) / "objects"
 
 
 def table_path(workdir: Path) -> Path:

@@ -14,25 +14,30 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata.atomic import sha256_file, sha256_json
 from graspdata.config import FilterStageConfig, PipelineConfig
 from graspdata.objects.table import read_records
 from graspdata.release.split import SplitSettings
-from graspdata.release.trials import TRIAL_PARAMS_NAME, trial_path, trials_dir
+from graspdata.release.trials import TRIAL_PARAMS_NAME
+from graspdata.workdir import (
+    CACHE_KEY_METADATA,
+    read_cache_key,
+    trial_path,
+    trials_dir,
+    with_cache_key,
+)
 
 # Bump when filter or split change their output for the same inputs.
 DATASET_STAGE_VERSION = 1
-INPUTS_KEY_METADATA = b"graspdata.cache_key"
 
 
 def _trials_fingerprint(path: Path) -> str | None:
     if not path.is_file():
         return None
     metadata = pq.read_schema(path).metadata or {}
-    key = metadata.get(INPUTS_KEY_METADATA)
+    key = metadata.get(CACHE_KEY_METADATA)
     return key.decode() if key else f"sha256:{sha256_file(path)}"
 
 
@@ -74,16 +79,6 @@ def dataset_stage_key(
     )
 
 
-def with_key(table: pa.Table, key: str) -> pa.Table:
-    """``table`` with ``key`` in its schema metadata."""
-    return table.replace_schema_metadata({INPUTS_KEY_METADATA: key.encode()})
-
-
-def table_key(path: Path) -> str | None:
-    """The key stored in a table written by ``with_key``, or None."""
-    try:
-        metadata = pq.read_schema(path).metadata or {}
-    except (OSError, pa.ArrowInvalid):
-        return None
-    key = metadata.get(INPUTS_KEY_METADATA)
-    return key.decode() if key else None
+# The filter and split tables carry their key like every stage output.
+with_key = with_cache_key
+table_key = read_cache_key

@@ -33,9 +33,8 @@ from graspdata.release.trials import (
     TrialCounts,
     read_trial_counts,
     read_trial_params,
-    trial_path,
-    trials_dir,
 )
+from graspdata.workdir import trial_path, trials_dir
 
 log = logging.getLogger(__name__)
 

@@ -43,12 +43,11 @@ from graspdata.release.plan import (
     split_settings,
 )
 from graspdata.release.split import split_table
-from graspdata.release.trials import read_trial_params, read_trials, trial_path
+from graspdata.release.trials import read_trial_params, read_trials
 from graspdata.release.writer import ReleaseExistsError, ReleaseSummary, write_release
 from graspdata.resources import pipeline_path
 from graspdata.schemas import arrow_schema
 from graspdata.stage import (
-    RESOLVED_CONFIG,
     Stage,
     StageContext,
     StageLine,
@@ -56,19 +55,14 @@ from graspdata.stage import (
     StatusContext,
     parquet_rows,
 )
+from graspdata.workdir import RESOLVED_CONFIG, dataset_dir, trial_path
 
 log = logging.getLogger(__name__)
 
-DATASET_DIR = "dataset"
 FILTER_TABLE = "objects.parquet"
 SPLITS_TABLE = "splits.parquet"
 SPLITS_SCHEMA = "splits"
 SETTINGS_FILE = "settings.json"
-
-
-def dataset_dir(workdir: Path) -> Path:
-    """``WORKDIR/dataset``: the filter and split stages' inspectable outputs."""
-    return Path(workdir) / DATASET_DIR
 
 
 def load_stage_config(workdir: Path, config: Path | None = None) -> PipelineConfig:

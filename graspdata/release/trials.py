@@ -20,8 +20,8 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import sha256_json
 from graspdata.schemas import arrow_schema, load_schema
+from graspdata.workdir import trials_dir
 
-TRIALS_DIR = "trials"
 TRIAL_PARAMS_NAME = "trial_params.json"
 TRIALS_SCHEMA = "trials"
 TRIAL_PARAMS_SCHEMA = "trial-params"
@@ -29,16 +29,6 @@ TRIAL_PARAMS_SCHEMA = "trial-params"
 
 class TrialsError(ValueError):
     """Trial files that break the input contract; the message names the file."""
-
-
-def trials_dir(workdir: Path) -> Path:
-    """``WORKDIR/trials``."""
-    return Path(workdir) / TRIALS_DIR
-
-
-def trial_path(workdir: Path, object_id: str) -> Path:
-    """``WORKDIR/trials/<object_id>.parquet``."""
-    return trials_dir(workdir) / f"{object_id}.parquet"
 
 
 def trial_params_problems(payload: Any) -> list[str]:

@@ -27,7 +27,6 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from graspdata.atomic import sha256_bytes, sha256_json, staging_dir, write_bytes_atomic
-from graspdata.objects.table import objects_dir
 from graspdata.release import layout
 from graspdata.release.assets import same_as_published
 from graspdata.release.clouds import write_clouds
@@ -37,8 +36,9 @@ from graspdata.release.manifest import list_files, manifest_bytes, software_vers
 from graspdata.release.plan import ReleasePlan
 from graspdata.release.split import split_table
 from graspdata.release.stats import GraspStats
-from graspdata.release.trials import TRIAL_PARAMS_NAME, read_trials, trial_path, trials_dir
+from graspdata.release.trials import TRIAL_PARAMS_NAME, read_trials
 from graspdata.schemas import arrow_schema
+from graspdata.workdir import objects_dir, trial_path, trials_dir
 
 LABEL_AUDIT_NAME = "audit.json"  # written by graspdata.sim.stage.run_label_audit
 

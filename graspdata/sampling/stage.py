@@ -25,7 +25,7 @@ from graspdata.hands import HandSpec, get_hand
 from graspdata.hands.collision import PregraspCollisionChecker
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.processing import CLOUD_NAME
-from graspdata.objects.table import objects_dir, read_records
+from graspdata.objects.table import read_records
 from graspdata.sampling.sampler import CollisionTest, GraspCandidate, sample_candidates
 from graspdata.schemas import arrow_schema
 from graspdata.stage import (
@@ -38,18 +38,13 @@ from graspdata.stage import (
     parquet_rows,
 )
 from graspdata.tasks import run_tasks
+from graspdata.workdir import CACHE_KEY_METADATA, candidates_dir, objects_dir, read_cache_key
 
-# Bump when sampling changes its output for the same inputs: invalidates caches.
 log = logging.getLogger(__name__)
 
+# Bump when sampling changes its output for the same inputs: invalidates caches.
 SAMPLER_VERSION = 1
-CACHE_KEY_METADATA = b"graspdata.cache_key"
 SCHEMA_NAME = "candidates"
-
-
-def candidates_dir(workdir: Path) -> Path:
-    """Folder of the sampling stage inside a workdir."""
-    return Path(workdir) / "candidates"
 
 
 @dataclass(frozen=True)
@@ -110,16 +105,6 @@ def candidates_to_table(candidates: list[GraspCandidate], cache_key: str) -> pa.
             columns[name].append(value.tolist() if isinstance(value, np.ndarray) else value)
     schema = arrow_schema(SCHEMA_NAME).with_metadata({CACHE_KEY_METADATA: cache_key.encode()})
     return pa.Table.from_pydict(columns, schema=schema)
-
-
-def read_cache_key(path: Path) -> str | None:
-    """The cache key stored in a candidates file, or None if absent or unreadable."""
-    try:
-        metadata = pq.read_schema(path).metadata or {}
-    except (OSError, pa.ArrowInvalid):
-        return None
-    key = metadata.get(CACHE_KEY_METADATA)
-    return key.decode() if key else None
 
 
 def sample_object(job: SampleJob) -> SampleOutcome:

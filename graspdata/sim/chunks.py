@@ -29,9 +29,9 @@ import pyarrow.parquet as pq
 from graspdata.atomic import atomic_path, sha256_json
 from graspdata.executors import Executor, TaskResult, describe_exception
 from graspdata.hands import get_hand
-from graspdata.sampling.stage import CACHE_KEY_METADATA, read_cache_key
 from graspdata.schemas import arrow_schema
 from graspdata.tasks import run_tasks
+from graspdata.workdir import CACHE_KEY_METADATA, read_cache_key
 
 if TYPE_CHECKING:
     from graspdata.hands import HandSpec

@@ -19,8 +19,9 @@ import pyarrow.parquet as pq
 
 from graspdata.hands import get_hand
 from graspdata.hands.spec import load_hand_spec
-from graspdata.sim.stage import ObjectTrials, trials_dir
+from graspdata.sim.stage import ObjectTrials
 from graspdata.trial_params import read_sim_params
+from graspdata.workdir import trials_dir
 
 SETTLED_COLUMNS = ("wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
 

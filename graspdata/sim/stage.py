@@ -26,8 +26,7 @@ from graspdata.atomic import sha256_json, write_json_atomic
 from graspdata.executors import Executor
 from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
 from graspdata.objects.mjcf import VISUAL_MESH, load_object_spec
-from graspdata.objects.table import objects_dir, read_records
-from graspdata.sampling.stage import candidates_dir, read_cache_key
+from graspdata.objects.table import read_records
 from graspdata.sim.chunks import (
     chunk_key,
     chunks_dir,
@@ -49,17 +48,13 @@ from graspdata.stage import (
     percent,
 )
 from graspdata.trial_params import TRIAL_PARAMS_FILE, SimParams, trial_params_payload
+from graspdata.workdir import candidates_dir, objects_dir, read_cache_key, trials_dir
 
 log = logging.getLogger(__name__)
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
 SIM_STAGE_VERSION = 1
 SCHEMA_NAME = "trials"
-
-
-def trials_dir(workdir: Path) -> Path:
-    """Folder of the simulation stage inside a workdir."""
-    return Path(workdir) / "trials"
 
 
 def write_trial_params(workdir: Path, params: SimParams) -> Path:

@@ -46,7 +46,6 @@ from graspdata.atomic import (
     write_json_atomic,
 )
 from graspdata.hands import HandSpec
-from graspdata.objects.table import objects_dir
 from graspdata.release.assets import copy_hand_files, copy_object_files
 from graspdata.release.clouds import chunk_codec
 from graspdata.release.layout import data_card_copy_path, release_dir
@@ -61,6 +60,7 @@ from graspdata.tactile.protocol import TactileProtocol
 from graspdata.tactile.stage import ARRAY_NAMES, TactileJob, read_shard_arrays, read_shard_table
 from graspdata.tactile.taxels import add_taxels, taxel_layout
 from graspdata.trial_params import SimParams
+from graspdata.workdir import objects_dir
 
 log = logging.getLogger(__name__)
 _SPLIT_CODES = {0: "train", 2: "test"}  # assign_splits' codes: 0 train, 1 val, 2 test

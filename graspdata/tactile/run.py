@@ -14,7 +14,6 @@ from pathlib import Path
 from graspdata.config import PipelineConfig, TactileStageConfig
 from graspdata.executors import Executor
 from graspdata.hands import get_hand
-from graspdata.sampling.stage import read_cache_key
 from graspdata.stage import (
     Stage,
     StageContext,
@@ -37,6 +36,7 @@ from graspdata.tactile.stage import (
     run_jobs,
     select_objects,
 )
+from graspdata.workdir import read_cache_key
 
 log = logging.getLogger(__name__)
 

@@ -25,8 +25,7 @@ from graspdata.atomic import atomic_path, sha256_json
 from graspdata.executors import Executor
 from graspdata.hands import get_hand
 from graspdata.objects.mjcf import load_object_spec
-from graspdata.objects.table import objects_dir, read_records
-from graspdata.sampling.stage import CACHE_KEY_METADATA, read_cache_key
+from graspdata.objects.table import read_records
 from graspdata.schemas import arrow_schema
 from graspdata.tactile.cameras import Cameras
 from graspdata.tactile.conditions import FillModel, TrialCondition, object_conditions, trial_seed
@@ -36,16 +35,12 @@ from graspdata.tactile.scene import build_tactile_scene
 from graspdata.tactile.trial import FailureReason, TrialRecord, TrialRunner, TrialSpec
 from graspdata.tasks import run_tasks
 from graspdata.trial_params import SimParams
+from graspdata.workdir import CACHE_KEY_METADATA, objects_dir, read_cache_key, tactile_dir
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
 TACTILE_STAGE_VERSION = 1
 RELEASE_ONLY_COLUMNS = ("split", "row")
 ARRAY_NAMES = tuple(ZARR_ARRAYS)
-
-
-def tactile_dir(workdir: Path) -> Path:
-    """Folder of the visual-tactile stage inside a workdir."""
-    return Path(workdir) / "tactile"
 
 
 def shard_schema() -> pa.Schema:

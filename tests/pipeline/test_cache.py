@@ -10,9 +10,10 @@ import pytest
 from graspdata.config import parse_config
 from graspdata.pipeline import run_pipeline
 from graspdata.release.inputs import table_key
-from graspdata.release.stage import SPLITS_TABLE, dataset_dir
+from graspdata.release.stage import SPLITS_TABLE
 from graspdata.runs.lock import WorkdirBusyError, workdir_lock
 from graspdata.sim import stage as sim_stage
+from graspdata.workdir import dataset_dir
 from tests.pipeline.tiny import tiny_config
 
 STAGES = ["objects", "sample", "simulate", "filter", "split"]

@@ -11,7 +11,8 @@ from graspdata.config import SimulateStageConfig
 from graspdata.executors import InlineExecutor, LocalProcessExecutor
 from graspdata.sim import chunks
 from graspdata.sim import stage as sim_stage
-from graspdata.sim.stage import build_trials, trials_dir
+from graspdata.sim.stage import build_trials
+from graspdata.workdir import trials_dir
 
 PARAMS = SimulateStageConfig().sim_params()
 

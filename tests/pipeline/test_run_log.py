@@ -12,7 +12,7 @@ from graspdata.cli.main import app
 from graspdata.runs.log import read_events, run_logs
 from graspdata.runs.status import workdir_status
 from graspdata.runs.summary import summary_tables
-from graspdata.sim.stage import trials_dir
+from graspdata.workdir import trials_dir
 
 
 def test_every_event_is_one_json_object_with_the_stage_outcomes(finished_run):

@@ -23,8 +23,9 @@ from graspdata.atomic import write_json_atomic
 from graspdata.config import ObjectSetConfig, ObjectsStageConfig, ProcessingConfig
 from graspdata.hands import HandSpec, get_hand
 from graspdata.objects.stage import build_objects
-from graspdata.release.trials import TRIAL_PARAMS_NAME, params_sha256, trial_path, trials_dir
+from graspdata.release.trials import TRIAL_PARAMS_NAME, params_sha256
 from graspdata.schemas import arrow_schema
+from graspdata.workdir import trial_path, trials_dir
 
 FAILURE_REASONS = (
     "pregrasp_collision",

@@ -7,8 +7,8 @@ import pyarrow.parquet as pq
 
 from graspdata.checks.columns import rule_violations
 from graspdata.checks.grasps import SETTLED_COLUMNS, SUCCESS_COLUMNS
-from graspdata.release.trials import trial_path
 from graspdata.schemas import arrow_schema, load_schema, table_problems
+from graspdata.workdir import trial_path
 
 
 def test_grasps_schema_is_the_trials_schema_plus_split():

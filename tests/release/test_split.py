@@ -18,8 +18,9 @@ from graspdata.release.split import (
     split_table,
 )
 from graspdata.release.stage import run_split_stage
-from graspdata.release.trials import read_trial_params, read_trials, trial_path
+from graspdata.release.trials import read_trial_params, read_trials
 from graspdata.schemas import arrow_schema
+from graspdata.workdir import trial_path
 from tests.release.conftest import release_config
 
 SIX_TWO_TWO = ratio_fractions(SplitRatios())

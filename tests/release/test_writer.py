@@ -21,8 +21,9 @@ from graspdata.release.manifest import list_files, manifest_schema_problems
 from graspdata.release.plan import PlanError
 from graspdata.release.split import expected_counts, ratio_fractions
 from graspdata.release.stage import run_release_stage
-from graspdata.release.trials import TrialsError, params_sha256, trial_path
+from graspdata.release.trials import TrialsError, params_sha256
 from graspdata.release.writer import ReleaseError, ReleaseExistsError
+from graspdata.workdir import trial_path
 from tests.release.conftest import CANDIDATES, copy_workdir, release_config
 
 KEPT = ["mesh_boxes_flat_box", "mesh_boxes_small_box", "mesh_round_can"]

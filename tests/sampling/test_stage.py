@@ -12,8 +12,9 @@ from graspdata.hands.collision import PregraspCollisionChecker
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.stage import build_objects
 from graspdata.sampling import stage as sampling_stage
-from graspdata.sampling.stage import build_candidates, candidates_dir
+from graspdata.sampling.stage import build_candidates
 from graspdata.schemas import table_problems
+from graspdata.workdir import candidates_dir
 from tests.conftest import box_mesh, can_mesh, write_mesh
 
 HAND = get_hand("dlr_hit_2")

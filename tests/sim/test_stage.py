@@ -23,8 +23,9 @@ from graspdata.sampling.stage import build_candidates
 from graspdata.schemas import table_problems
 from graspdata.sim import stage as sim_stage
 from graspdata.sim.replay import find_in_workdir, replay
-from graspdata.sim.stage import build_trials, trials_dir
+from graspdata.sim.stage import build_trials
 from graspdata.trial_params import read_sim_params
+from graspdata.workdir import trials_dir
 from tests.conftest import can_mesh, write_mesh
 
 

@@ -1,0 +1,69 @@
+"""A workdir's layout: where each stage's outputs live, and the cache key they carry.
+
+Every stage writes its Parquet outputs with the sha256 of their inputs under
+``CACHE_KEY_METADATA`` in the file's schema metadata; a rerun (and ``graspdata status``)
+compares the stored key with the one the current inputs give. Stages, status and the
+release read these names from here, so no stage imports another for its paths.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+# The resolved config of the last ``graspdata run``.
+RESOLVED_CONFIG = "pipeline.resolved.json"
+OBJECTS_DIR = "objects"
+CANDIDATES_DIR = "candidates"
+TRIALS_DIR = "trials"
+DATASET_DIR = "dataset"
+TACTILE_DIR = "tactile"
+
+CACHE_KEY_METADATA = b"graspdata.cache_key"
+
+
+def objects_dir(workdir: Path) -> Path:
+    """``WORKDIR/objects``: one folder per object and the object table."""
+    return Path(workdir) / OBJECTS_DIR
+
+
+def candidates_dir(workdir: Path) -> Path:
+    """``WORKDIR/candidates``: ``<object_id>.parquet`` of the sampling stage."""
+    return Path(workdir) / CANDIDATES_DIR
+
+
+def trials_dir(workdir: Path) -> Path:
+    """``WORKDIR/trials``: ``<object_id>.parquet`` and ``trial_params.json``."""
+    return Path(workdir) / TRIALS_DIR
+
+
+def trial_path(workdir: Path, object_id: str) -> Path:
+    """``WORKDIR/trials/<object_id>.parquet``."""
+    return trials_dir(workdir) / f"{object_id}.parquet"
+
+
+def dataset_dir(workdir: Path) -> Path:
+    """``WORKDIR/dataset``: the filter and split stages' inspectable outputs."""
+    return Path(workdir) / DATASET_DIR
+
+
+def tactile_dir(workdir: Path) -> Path:
+    """``WORKDIR/tactile``: the visual-tactile stage's shards."""
+    return Path(workdir) / TACTILE_DIR
+
+
+def read_cache_key(path: Path) -> str | None:
+    """The cache key stored in a Parquet file's schema, or None if absent or unreadable."""
+    try:
+        metadata = pq.read_schema(path).metadata or {}
+    except (OSError, pa.ArrowInvalid):
+        return None
+    key = metadata.get(CACHE_KEY_METADATA)
+    return key.decode() if key else None
+
+
+def with_cache_key(table: pa.Table, key: str) -> pa.Table:
+    """``table`` with ``key`` as its schema's cache key (other metadata dropped)."""
+    return table.replace_schema_metadata({CACHE_KEY_METADATA: key.encode()})
