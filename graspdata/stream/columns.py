@@ -162,21 +162,24 @@ def check_null_items(table: pa.Table) -> None:
     """Refuse a row group whose pose or θ lists hold a null item, naming grasp and column.
 
     The common case costs nothing: an Arrow child array without a validity bitmap
-    counts no nulls. A row may be null as a whole (a released failure without a settled
-    grasp streams as NaN); an item inside a list may not.
+    counts no nulls, and chunks are inspected as they are (no copy). A row may be null
+    as a whole (a released failure without a settled grasp streams as NaN); an item
+    inside a list may not.
     """
     for name in LIST_COLUMNS:
-        array = _single_chunk(table.column(name))
-        if not array.values.null_count:
-            continue
-        flat = pc.list_flatten(array)
-        if not flat.null_count:
-            continue  # the nulls lie outside this slice
-        nulls = np.flatnonzero(flat.is_null().to_numpy(zero_copy_only=False))
-        row = int(pc.list_parent_indices(array).to_numpy()[nulls[0]])
-        grasp_id = table.column("grasp_id")[row].as_py()
-        object_id = grasp_id.rsplit("-", 1)[0] if grasp_id else "?"
-        raise NullItemError(f"object {object_id}, grasp {grasp_id}: {name} has a null item")
+        first_row = 0
+        for chunk in table.column(name).chunks:
+            if chunk.values.null_count:
+                flat = pc.list_flatten(chunk)
+                if flat.null_count:  # else the nulls lie outside this slice
+                    nulls = np.flatnonzero(flat.is_null().to_numpy(zero_copy_only=False))
+                    row = first_row + int(pc.list_parent_indices(chunk).to_numpy()[nulls[0]])
+                    grasp_id = table.column("grasp_id")[row].as_py()
+                    object_id = grasp_id.rsplit("-", 1)[0] if grasp_id else "?"
+                    raise NullItemError(
+                        f"object {object_id}, grasp {grasp_id}: {name} has a null item"
+                    )
+            first_row += len(chunk)
 
 
 def grasp_arrays(

@@ -256,3 +256,17 @@ def test_the_stream_refuses_a_null_item_it_reads(release):
     table = replace_column(table, "joint_angles", angles)
     with pytest.raises(NullItemError, match=r"grasp .*-\d{6}: joint_angles has a null item"):
         grasp_arrays(table, None, False, len(angles[0]))
+
+
+def test_the_stream_names_the_right_grasp_in_a_table_of_several_chunks(release):
+    from graspdata.stream.columns import NullItemError, check_null_items
+
+    parquet = pq.ParquetFile(release / PART)
+    clean, damaged = parquet.read_row_group(0), parquet.read_row_group(1)
+    angles = damaged.column("joint_angles").to_pylist()
+    angles[1][0] = None
+    table = pa.concat_tables([clean, replace_column(damaged, "joint_angles", angles)])
+    assert table.column("joint_angles").num_chunks == 2
+    expected = damaged.column("grasp_id")[1].as_py()
+    with pytest.raises(NullItemError, match=f"grasp {expected}: joint_angles has a null item"):
+        check_null_items(table)

@@ -52,16 +52,31 @@ def _flip(values: list) -> None:
     values[0] = not values[0]
 
 
+# (kind, corruption, check that must fail, words its message must hold)
 TACTILE_CASES = [
-    ("a tactile trial's success label", _tactile_table("success", _flip)),
-    ("the tactile manifest's test count", _tactile_count),
+    (
+        "a tactile trial's success label",
+        _tactile_table("success", _flip),
+        "table-schema",
+        "trials.parquet: row 0 (",
+    ),
+    (
+        "the tactile manifest's test count",
+        _tactile_count,
+        "counts",
+        "manifest.json: counts.trials_per_split.test != ",
+    ),
 ]
 
 
-@pytest.mark.parametrize(("kind", "corrupt"), TACTILE_CASES)
-def test_a_rehashed_tactile_corruption_fails_the_check(tactile_release, tmp_path, kind, corrupt):
+@pytest.mark.parametrize(("kind", "corrupt", "check", "words"), TACTILE_CASES)
+def test_a_rehashed_tactile_corruption_fails_the_check(
+    tactile_release, tmp_path, kind, corrupt, check, words
+):
     root = Path(shutil.copytree(tactile_release, tmp_path / "tactile"))
     corrupt(root)
     report = check_release(root)
-    assert not report.ok, f"{kind}: every check passed"
-    assert not report.problems_of("file-hashes")
+    assert not report.problems_of("file-hashes"), "the corruption must be hash-consistent"
+    problems = report.problems_of(check)
+    assert problems, f"{kind}: {check} passed; report: {report.lines()}"
+    assert any(words in str(p) for p in problems), [str(p) for p in problems]
