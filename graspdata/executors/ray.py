@@ -29,6 +29,7 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 DEFAULT_MAX_RETRIES = 3
+ABORT_WAIT_S = 5.0  # how long abort() waits for cancelled tasks before cancelling again
 
 
 def _import_ray() -> Any:
@@ -122,13 +123,24 @@ class RayExecutor(Executor):
             )
 
     def abort(self) -> None:
-        """Cancel every task still in flight (force: its worker is killed), then close."""
-        for ref in list(self._running):
-            try:
-                self._ray.cancel(ref, force=True)
-            except Exception:  # noqa: BLE001 - already finished, or the cluster is gone
-                pass
+        """Cancel every task still in flight (force: its worker is killed), then close.
+
+        A cancel can miss a task whose worker is still starting; the tasks not ended
+        after a short wait are cancelled once more.
+        """
+        refs = list(self._running)
         self._running.clear()
+        for attempt in range(2):
+            for ref in refs:
+                try:
+                    self._ray.cancel(ref, force=True)
+                except Exception:  # noqa: BLE001 - already finished, or the cluster is gone
+                    pass
+            if attempt == 0 and refs:
+                try:
+                    _, refs = self._ray.wait(refs, num_returns=len(refs), timeout=ABORT_WAIT_S)
+                except Exception:  # noqa: BLE001 - the cluster is gone: nothing left to stop
+                    refs = []
         self.close()
 
     def close(self) -> None:

@@ -125,17 +125,14 @@ def sleep_for(seconds: float) -> float:
 
 def test_abort_cancels_the_tasks_in_flight(ray_instance):
     """A stopped run (Ctrl-C, SIGTERM) cancels its Ray tasks instead of waiting for them."""
-    import time
-
+    exceptions = ray_instance.exceptions
     executor = make_executor("ray", workers=2, max_retries=0)
-    results = executor.map_unordered(sleep_for, [0.0, 60.0, 60.0])
+    results = executor.map_unordered(sleep_for, [0.0, 600.0, 600.0])
     first = next(results)
     assert first.ok and first.value == 0.0
     in_flight = list(executor._running)
     assert len(in_flight) == 2
-    started = time.monotonic()
     executor.abort()
-    for ref in in_flight:
-        with pytest.raises(ray_instance.exceptions.RayError):  # cancelled, not finished
-            ray_instance.get(ref, timeout=30)
-    assert time.monotonic() - started < 10
+    for ref in in_flight:  # ended by the cancel: a task left running would time out here
+        with pytest.raises((exceptions.TaskCancelledError, exceptions.WorkerCrashedError)):
+            ray_instance.get(ref, timeout=120)
