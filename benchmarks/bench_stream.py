@@ -190,7 +190,7 @@ def main() -> None:
     median = {name: statistics.median(values) for name, values in rates.items()}
     result = {
         "objects": len(release.experiences()),
-        "grasps": int(release.manifest["counts"]["grasps_total"]),
+        "grasps": release.manifest.counts.grasps_total,
         "train_samples": sum(e.num_grasps("train") for e in release.experiences()),
         "batch_size": BATCH,
         "repeats": args.repeats,

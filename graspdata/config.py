@@ -293,15 +293,28 @@ class ReleaseStageConfig(StrictModel):
         return value
 
 
+class PublishedStageSection(StrictModel):
+    """A stage that publishes its own release ``RELEASES/<name>/<version>``."""
+
+    name: str | None = Field(
+        None,
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
+        description="release name; defaults to '<pipeline name>-<stage>'",
+    )
+    version: str = Field("1.0.0", json_schema_extra={"pattern": SEMVER_PATTERN})
+    license: str = Field("cc-by-4.0", min_length=1)
+
+
 CornellBenchmarkName = Literal["shape", "width5", "width10", "object"]
 _WIDTH_TASKS = {"width5": 5, "width10": 10}
 
 
-class CornellStageConfig(StrictModel):
+class CornellStageConfig(PublishedStageSection):
     """Cornell-format synthesis of the object stage's objects, then the four CL benchmarks.
 
     Images go to ``WORKDIR/cornell/data`` (the real Cornell layout), the benchmarks to
-    ``WORKDIR/cornell/benchmarks/<name>`` (``graspdata.cornell.stage``).
+    ``WORKDIR/cornell/benchmarks/<name>`` and, published, to the release
+    ``RELEASES/<name>/<version>`` (``graspdata.cornell.stage``).
     """
 
     images: int = Field(36, ge=1, le=9900, description="images to synthesize (ids 0100 on)")
@@ -361,7 +374,7 @@ class SimulateStageConfig(StrictModel):
 TactileDirection = Literal["top", "right", "back"]
 
 
-class TactileStageConfig(StrictModel):
+class TactileStageConfig(PublishedStageSection):
     """Seed 002's visual-tactile grasp trials and their release (``graspdata.tactile``).
 
     Objects come from the object stage: ``object_ids`` in that order, else the accepted
@@ -397,13 +410,6 @@ class TactileStageConfig(StrictModel):
     test_fraction: float = Field(0.2, ge=0.0, lt=1.0, description="seed 002: 80:20")
     protocol: dict[str, Any] = Field(default_factory=dict)
     params: dict[str, Any] = Field(default_factory=dict)
-    name: str | None = Field(
-        None,
-        pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$",
-        description="release name; defaults to '<pipeline name>-tactile'",
-    )
-    version: str = Field("1.0.0", json_schema_extra={"pattern": SEMVER_PATTERN})
-    license: str = Field("cc-by-4.0", min_length=1)
 
     @model_validator(mode="after")
     def _check_levels(self) -> TactileStageConfig:
@@ -545,22 +551,3 @@ def load_config(path: Path) -> PipelineConfig:
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML ({error})") from None
     return parse_config(data, origin=path.name, base_dir=path.parent)
-
-
-def pipeline_json_schema() -> dict[str, Any]:
-    """JSON Schema of pipeline configs and of ``pipeline.resolved.json``."""
-    schema = PipelineConfig.model_json_schema()
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["$id"] = "https://graspdata.dev/schemas/pipeline.schema.json"
-    return schema
-
-
-def write_pipeline_schema(path: Path | None = None) -> Path:
-    """Regenerate ``schemas/pipeline.schema.json`` from the config models."""
-    import json
-
-    from graspdata.resources import schemas_dir
-
-    target = path or schemas_dir() / "pipeline.schema.json"
-    target.write_text(json.dumps(pipeline_json_schema(), indent=2, sort_keys=True) + "\n")
-    return target

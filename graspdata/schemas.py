@@ -78,3 +78,36 @@ def table_problems(table: pa.Table, name: str, max_rows: int | None = None) -> l
             where = "/".join(str(p) for p in error.absolute_path) or "<row>"
             problems.append(f"row {index} ({row.get('object_id', '?')}): {where}: {error.message}")
     return problems
+
+
+# Schemas generated from typed models: name -> "module:Model". The committed files must
+# equal what the models give (tests/test_schemas.py); regenerate them with
+# ``python -c 'from graspdata.schemas import write_generated_schemas; write_generated_schemas()'``.
+GENERATED_SCHEMAS = {
+    "pipeline": "graspdata.config:PipelineConfig",
+    "manifest": "graspdata.release.manifest_model:GraspManifest",
+    "cornell-manifest": "graspdata.cornell.release:CornellManifest",
+}
+
+
+def generated_schema(name: str) -> dict[str, Any]:
+    """The JSON Schema of ``schemas/<name>.schema.json`` as its model gives it."""
+    import importlib
+
+    module, _, model = GENERATED_SCHEMAS[name].partition(":")
+    schema = getattr(importlib.import_module(module), model).model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["$id"] = f"https://graspdata.dev/schemas/{name}.schema.json"
+    return schema
+
+
+def write_generated_schemas() -> list[str]:
+    """Rewrite every generated schema file from its model; the names of those that changed."""
+    changed = []
+    for name in GENERATED_SCHEMAS:
+        path = schemas_dir() / f"{name}.schema.json"
+        text = json.dumps(generated_schema(name), indent=2, sort_keys=True) + "\n"
+        if not path.is_file() or path.read_text() != text:
+            path.write_text(text)
+            changed.append(name)
+    return changed

@@ -8,19 +8,26 @@ import jsonschema
 import pyarrow as pa
 import pytest
 
-from graspdata.config import parse_config, pipeline_json_schema
+from graspdata.config import parse_config
 from graspdata.objects.processing import ObjectJob, process_object
 from graspdata.objects.sources import ObjectSource
 from graspdata.resources import schemas_dir
-from graspdata.schemas import arrow_schema, arrow_type, load_schema
+from graspdata.schemas import (
+    GENERATED_SCHEMAS,
+    arrow_schema,
+    arrow_type,
+    generated_schema,
+    load_schema,
+)
 from tests.conftest import box_mesh, write_mesh
 
 
-def test_pipeline_schema_file_is_generated_from_the_models():
-    committed = json.loads((schemas_dir() / "pipeline.schema.json").read_text())
-    assert committed == pipeline_json_schema(), (
-        "schemas/pipeline.schema.json is stale: run "
-        "python -c 'from graspdata.config import write_pipeline_schema; write_pipeline_schema()'"
+@pytest.mark.parametrize("name", sorted(GENERATED_SCHEMAS))
+def test_a_generated_schema_file_is_what_its_model_gives(name):
+    committed = json.loads((schemas_dir() / f"{name}.schema.json").read_text())
+    assert committed == generated_schema(name), (
+        f"schemas/{name}.schema.json is stale: run python -c "
+        "'from graspdata.schemas import write_generated_schemas; write_generated_schemas()'"
     )
 
 
@@ -31,7 +38,7 @@ def test_resolved_config_obeys_the_pipeline_schema():
             "objects": {"sets": [{"source": "ycb-like"}]},
         }
     )
-    jsonschema.validate(config.resolved(), pipeline_json_schema())
+    jsonschema.validate(config.resolved(), generated_schema("pipeline"))
 
 
 @pytest.mark.parametrize("path", sorted(schemas_dir().glob("*.schema.json")), ids=lambda p: p.name)

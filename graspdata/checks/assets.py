@@ -12,6 +12,7 @@ import numpy as np
 from graspdata.checks.report import CheckReport
 from graspdata.release import layout
 from graspdata.release.clouds import CLOUD_CHUNK_OBJECTS, cloud_chunk_shape
+from graspdata.release.manifest_model import GraspManifest, Hand
 from graspdata.release.paths import path_problem
 
 NORMAL_NORM_TOLERANCE = 1e-3
@@ -29,14 +30,14 @@ _IMAGE = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
 
 
 def check_clouds(
-    root: Path, manifest: dict[str, Any], object_rows: dict[str, int], report: CheckReport
+    root: Path, manifest: GraspManifest, object_rows: dict[str, int], report: CheckReport
 ) -> None:
     """Arrays, shapes, chunking, dtype, object rows, names, finiteness and unit normals."""
     import zarr
 
     file = layout.CLOUDS
-    order = manifest["experience_order"]
-    n_points = manifest["counts"]["points_per_cloud"]
+    order = manifest.experience_order
+    n_points = manifest.counts.points_per_cloud
     group = zarr.open_group(root / layout.CLOUDS, mode="r")
     expected_shape = (len(order), n_points, 3)
     arrays = {}
@@ -90,12 +91,12 @@ def _mjcf_files(path: Path) -> list[str]:
 
 
 def check_assets(
-    root: Path, manifest: dict[str, Any], objects: dict[str, dict[str, Any]], report: CheckReport
+    root: Path, manifest: GraspManifest, objects: dict[str, dict[str, Any]], report: CheckReport
 ) -> None:
     """Everything a user needs to re-simulate: object meshes, hulls, MJCFs, the hand."""
     meshes = root / layout.MESHES_DIR
-    kept = set(manifest["experience_order"])
-    for object_id in manifest["experience_order"]:
+    kept = set(manifest.experience_order)
+    for object_id in manifest.experience_order:
         folder = meshes / object_id
         where = f"{layout.MESHES_DIR}/{object_id}"
         for name in (layout.MESH_FILE, layout.MJCF_FILE):
@@ -114,9 +115,10 @@ def check_assets(
     if meshes.is_dir():
         for folder in sorted(p for p in meshes.iterdir() if p.name not in kept):
             report.add("assets", f"{layout.MESHES_DIR}/{folder.name}", "not a kept object")
-    mjcf = root / manifest["hand"]["mjcf"]
+    hand = manifest.hand
+    mjcf = root / hand.mjcf
     if not mjcf.is_file():
-        report.add("assets", manifest["hand"]["mjcf"], "hand model (manifest hand.mjcf) missing")
+        report.add("assets", hand.mjcf, "hand model (manifest hand.mjcf) missing")
         return
     import mujoco
 
@@ -124,23 +126,23 @@ def check_assets(
         model = mujoco.MjModel.from_xml_path(str(mjcf))
     except ValueError as error:
         message = f"MuJoCo cannot load the hand model: {str(error).splitlines()[0]}"
-        report.add("assets", manifest["hand"]["mjcf"], message)
+        report.add("assets", hand.mjcf, message)
         return
     names = {model.joint(i).name for i in range(model.njnt)}
-    missing = [n for n in manifest["hand"]["joint_names"] if n not in names]
+    missing = [n for n in hand.joint_names if n not in names]
     if missing:
         message = f"joints {missing} of manifest hand.joint_names are not in the model"
-        report.add("assets", manifest["hand"]["mjcf"], message)
-    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, manifest["hand"]["root_body"]) < 0:
-        message = f"root_body {manifest['hand']['root_body']!r} is not a body of the model"
-        report.add("assets", manifest["hand"]["mjcf"], message)
-    _check_hand_limits(model, manifest["hand"], report)
+        report.add("assets", hand.mjcf, message)
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, hand.root_body) < 0:
+        message = f"root_body {hand.root_body!r} is not a body of the model"
+        report.add("assets", hand.mjcf, message)
+    _check_hand_limits(model, hand, report)
 
 
-def _check_hand_limits(model: object, hand: dict, report: CheckReport) -> None:
+def _check_hand_limits(model: object, hand: Hand, report: CheckReport) -> None:
     """The manifest's joint limits are the model's ranges (the joint-limits check trusts them)."""
-    lower, upper = hand.get("joint_lower_rad", []), hand.get("joint_upper_rad", [])
-    for index, name in enumerate(hand["joint_names"]):
+    lower, upper = hand.joint_lower_rad, hand.joint_upper_rad
+    for index, name in enumerate(hand.joint_names):
         try:
             joint = model.joint(name)  # type: ignore[attr-defined]
         except KeyError:
@@ -152,7 +154,7 @@ def _check_hand_limits(model: object, hand: dict, report: CheckReport) -> None:
                 f"manifest hand limits of {name} {claimed} differ from the model's range "
                 f"({actual[0]:.6g}, {actual[1]:.6g}) rad"
             )
-            report.add("assets", hand["mjcf"], message)
+            report.add("assets", hand.mjcf, message)
 
 
 def check_data_card(root: Path, report: CheckReport) -> None:

@@ -7,7 +7,6 @@ and no file that the manifest does not list.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -15,24 +14,7 @@ from typing import Any
 from graspdata.atomic import sha256_file
 from graspdata.checks.report import CheckReport
 from graspdata.release.layout import MANIFEST
-from graspdata.release.manifest import manifest_schema_problems
 from graspdata.release.paths import manifest_paths, path_problem
-
-
-def read_manifest(root: Path, report: CheckReport) -> dict[str, Any] | None:
-    """The parsed manifest, or None (with a problem) when it is missing or not JSON."""
-    path = root / MANIFEST
-    try:
-        manifest = json.loads(path.read_text())
-    except FileNotFoundError:
-        report.add("manifest-schema", MANIFEST, "missing")
-        return None
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        report.add("manifest-schema", MANIFEST, f"not valid JSON ({error})")
-        return None
-    for problem in manifest_schema_problems(manifest):
-        report.add("manifest-schema", MANIFEST, problem)
-    return manifest if isinstance(manifest, dict) else None
 
 
 def check_paths(root: Path, manifest: dict[str, Any], report: CheckReport) -> set[str]:

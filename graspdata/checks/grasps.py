@@ -20,6 +20,7 @@ import pyarrow.parquet as pq
 from graspdata.checks.columns import arrow_schema_problems, flags, rule_violations
 from graspdata.checks.report import CheckReport
 from graspdata.release.layout import GRASPS_SCHEMA, ROW_GROUP_COLUMNS, SPLITS
+from graspdata.release.manifest_model import GraspManifest, Hand
 from graspdata.release.split import expected_counts, split_counts
 
 QUATERNION_NORM_TOLERANCE = 1e-4
@@ -153,11 +154,11 @@ def check_quaternions(table: pa.Table, part: str, report: CheckReport) -> None:
             )
 
 
-def check_joints(table: pa.Table, part: str, hand: dict[str, Any], report: CheckReport) -> None:
+def check_joints(table: pa.Table, part: str, hand: Hand, report: CheckReport) -> None:
     """Length, limits (with tolerance) and couplings of every joint-angle column."""
-    names = hand["joint_names"]
-    lower = np.asarray(hand["joint_lower_rad"]) - JOINT_LIMIT_TOLERANCE_RAD
-    upper = np.asarray(hand["joint_upper_rad"]) + JOINT_LIMIT_TOLERANCE_RAD
+    names = hand.joint_names
+    lower = np.asarray(hand.joint_lower_rad) - JOINT_LIMIT_TOLERANCE_RAD
+    upper = np.asarray(hand.joint_upper_rad) + JOINT_LIMIT_TOLERANCE_RAD
     index = {n: i for i, n in enumerate(names)}
     for name in ANGLE_COLUMNS:
         column = table.column(name)
@@ -171,18 +172,18 @@ def check_joints(table: pa.Table, part: str, hand: dict[str, Any], report: Check
         for joint in np.flatnonzero(outside.any(axis=0)):
             bad = rows[outside[:, joint]]
             message = (
-                f"{name}: {names[joint]} outside [{hand['joint_lower_rad'][joint]:.4g}, "
-                f"{hand['joint_upper_rad'][joint]:.4g}] rad"
+                f"{name}: {names[joint]} outside [{hand.joint_lower_rad[joint]:.4g}, "
+                f"{hand.joint_upper_rad[joint]:.4g}] rad"
             )
             _report_rows(report, "joint-limits", part, table, bad, message)
-        for coupling in hand["couplings"]:
-            follower, leader = index[coupling["follower"]], index[coupling["leader"]]
-            error = np.abs(theta[:, follower] - coupling["ratio"] * theta[:, leader])
+        for coupling in hand.couplings:
+            follower, leader = index[coupling.follower], index[coupling.leader]
+            error = np.abs(theta[:, follower] - coupling.ratio * theta[:, leader])
             bad = rows[~(error <= COUPLING_TOLERANCE_RAD)]
             if bad.size:
                 message = (
-                    f"{name}: {coupling['follower']} != {coupling['ratio']:g} × "
-                    f"{coupling['leader']} (tolerance {COUPLING_TOLERANCE_RAD} rad)"
+                    f"{name}: {coupling.follower} != {coupling.ratio:g} × "
+                    f"{coupling.leader} (tolerance {COUPLING_TOLERANCE_RAD} rad)"
                 )
                 _report_rows(report, "joint-couplings", part, table, bad, message)
 
@@ -209,14 +210,14 @@ def check_finite(table: pa.Table, part: str, report: CheckReport) -> None:
 
 
 def check_hand_columns(
-    table: pa.Table, part: str, manifest: dict[str, Any], report: CheckReport
+    table: pa.Table, part: str, manifest: GraspManifest, report: CheckReport
 ) -> None:
     """Grasps name the manifest's hand and trial parameters; one count per finger."""
-    hand, simulation = manifest["hand"], manifest["simulation"]
+    hand, simulation = manifest.hand, manifest.simulation
     expected = {
-        "hand_name": [hand["name"]],
-        "hand_version": [hand["version"]],
-        "params_sha256": [simulation["params_sha256"]],
+        "hand_name": [hand.name],
+        "hand_version": [hand.version],
+        "params_sha256": [simulation.params_sha256],
     }
     for column, values in expected.items():
         found = pc.unique(table.column(column)).to_pylist()
@@ -224,14 +225,14 @@ def check_hand_columns(
             rows = np.flatnonzero(flags(pc.equal(table.column(column), value)))
             message = f"{column} {value!r} != manifest {values[0]!r}"
             _report_rows(report, "hand", part, table, rows, message)
-    versions = set(simulation["mujoco_versions"])
+    versions = set(simulation.mujoco_versions)
     for value in sorted(set(pc.unique(table.column("mujoco_version")).to_pylist()) - versions):
         rows = np.flatnonzero(flags(pc.equal(table.column("mujoco_version"), value)))
         message = f"mujoco_version {value!r} not in manifest simulation.mujoco_versions"
         _report_rows(report, "hand", part, table, rows, message)
     contacts = table.column("contacts_per_finger")
     lengths = pc.list_value_length(contacts).to_numpy(zero_copy_only=False)
-    n_fingers = len(hand["finger_names"])
+    n_fingers = len(hand.finger_names)
     wrong = np.flatnonzero(flags(pc.is_valid(contacts)) & (lengths != n_fingers))
     if wrong.size:
         message = f"contacts_per_finger does not hold {n_fingers} counts (hand.finger_names)"
@@ -296,11 +297,11 @@ def _split_table(keys: pa.Table) -> dict[str, dict[tuple[str, bool], int]]:
 def check_counts_and_splits(
     keys: pa.Table,
     objects: dict[str, dict[str, Any]],
-    manifest: dict[str, Any],
+    manifest: GraspManifest,
     report: CheckReport,
 ) -> None:
     """Manifest totals, per-object split sizes and the largest-remainder rule."""
-    counts = manifest["counts"]
+    counts = manifest.counts.model_dump()
     per_split = Counter(keys.column("split").to_pylist())
     n_success = int(pc.sum(keys.column("success")).as_py() or 0)
     actual = {
@@ -321,10 +322,10 @@ def check_counts_and_splits(
                 f"counts.grasps.{split} = {counts['grasps'][split]}, grasps hold "
                 f"{per_split.get(split, 0)}",
             )
-    split = manifest["split"]
-    weights = [Fraction(str(split["ratios"][s])) for s in SPLITS]
+    split = manifest.split
+    weights = [Fraction(str(getattr(split.ratios, s))) for s in SPLITS]
     fractions = [w / sum(weights) for w in weights]
-    stratified = split["stratified_by_success"]
+    stratified = split.stratified_by_success
     table = _split_table(keys)
     for object_id, record in objects.items():
         if not record["kept"]:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -54,6 +56,16 @@ class CheckReport:
             self._omitted[check] += 1
             return
         self.problems.append(Problem(check, file, message, object_id, grasp_id))
+
+    @contextlib.contextmanager
+    def guard(self, check: str, file: str) -> Iterator[None]:
+        """Turn a crash on malformed input into a problem of ``check`` naming ``file``."""
+        try:
+            yield
+        except Exception as error:  # noqa: BLE001 - the checker must survive any corrupt input
+            first = str(error).splitlines()[0] if str(error) else ""
+            message = f"cannot be checked: {type(error).__name__}: {first}" if first else ""
+            self.add(check, file, message or type(error).__name__)
 
     def skip(self, check: str, reason: str) -> None:
         """Mark a check as not run because something it needs is broken."""

@@ -120,7 +120,7 @@ def replay(
     grasp_id: str = typer.Argument(..., help="The grasp id, <object_id>-<index>."),
 ) -> None:
     """Re-simulate one grasp from the files alone; exit 0 only if it reproduces."""
-    from graspdata.sim.replay import find_grasp, replay
+    from graspdata.release.replay import find_grasp, replay
 
     try:
         report = replay(find_grasp(path, grasp_id))
@@ -147,8 +147,8 @@ def show_grasp(
     """Render the hand on the object at a recorded grasp (three views)."""
     from graspdata.hands import get_hand
     from graspdata.hands.spec import load_hand_spec
+    from graspdata.release.replay import find_grasp
     from graspdata.sim.render import render_grasp_png
-    from graspdata.sim.replay import find_grasp
 
     try:
         found = find_grasp(source, grasp_id)

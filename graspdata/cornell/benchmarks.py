@@ -41,7 +41,9 @@ OBJECT_TASKS = 10
 WIDTH_TASKS = {"width5": 5, "width10": 10}
 TASK_TABLE = "tasks.parquet"
 MANIFEST = "manifest.json"
-MANIFEST_FORMAT = "graspdata.cornell.benchmark/1"
+# Every manifest names its kind and format version the same way (graspdata.release.kinds).
+MANIFEST_KIND = "cornell-benchmark"
+MANIFEST_FORMAT_VERSION = "1.0.0"
 
 TASK_TABLE_SCHEMA = pa.schema(
     [
@@ -466,8 +468,14 @@ def task_table(result: SplitBenchmark, source: CornellSource) -> pa.Table:
     return pa.table(rows, schema=TASK_TABLE_SCHEMA)
 
 
-def manifest(result: SplitBenchmark, source: CornellSource) -> dict[str, Any]:
-    """Everything needed to review or reproduce a benchmark, without timestamps."""
+def manifest(
+    result: SplitBenchmark, source: CornellSource, source_label: str | None = None
+) -> dict[str, Any]:
+    """Everything needed to review or reproduce a benchmark, without timestamps.
+
+    ``source_label`` names the source instead of its absolute path (and the label file
+    relative to it), so the same data gives the same bytes wherever it lies.
+    """
     benchmark = result.benchmark
     rules = [*benchmark.rules, Rule("split", SPLIT_RULE_TEXT, reconstruction=True)]
     tasks = [
@@ -483,7 +491,8 @@ def manifest(result: SplitBenchmark, source: CornellSource) -> dict[str, Any]:
     ]
     skipped = {i: source.rectangles(i).skipped_nan for i in source.image_ids}
     return {
-        "format": MANIFEST_FORMAT,
+        "kind": MANIFEST_KIND,
+        "format_version": MANIFEST_FORMAT_VERSION,
         "benchmark": benchmark.name,
         "seed": result.seed,
         "train_fraction": result.train_fraction,
@@ -501,8 +510,8 @@ def manifest(result: SplitBenchmark, source: CornellSource) -> dict[str, Any]:
         "reconstructions": [rule.name for rule in rules if rule.reconstruction],
         "notes": dict(benchmark.notes),
         "source": {
-            "root": str(source.root),
-            "label_file": None if source.label_file is None else str(source.label_file),
+            "root": str(source.root) if source_label is None else source_label,
+            "label_file": _label_file(source, source_label),
             "round_to_pixels": source.round_to_pixels,
             "nan_rectangles_skipped": sum(skipped.values()),
             "images_with_nan_rectangles": sorted(i for i, n in skipped.items() if n),
@@ -511,12 +520,23 @@ def manifest(result: SplitBenchmark, source: CornellSource) -> dict[str, Any]:
     }
 
 
-def write_benchmark(result: SplitBenchmark, source: CornellSource, out_root: Path) -> Path:
+def _label_file(source: CornellSource, source_label: str | None) -> str | None:
+    if source.label_file is None:
+        return None
+    label = Path(source.label_file)
+    if source_label is None or not label.is_relative_to(source.root):
+        return str(label)
+    return label.relative_to(source.root).as_posix()
+
+
+def write_benchmark(
+    result: SplitBenchmark, source: CornellSource, out_root: Path, source_label: str | None = None
+) -> Path:
     """Write ``out_root/<name>/tasks.parquet`` and ``manifest.json``; all or nothing."""
     target = Path(out_root) / result.benchmark.name
     with atomic_dir(target) as staging:
         pq.write_table(task_table(result, source), staging / TASK_TABLE)
-        write_json_atomic(staging / MANIFEST, manifest(result, source))
+        write_json_atomic(staging / MANIFEST, manifest(result, source, source_label))
     return target
 
 

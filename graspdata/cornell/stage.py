@@ -4,7 +4,9 @@
 :mod:`graspdata.cornell.synth`); it is reused as it is when its manifest's synthesis
 key matches (same objects, image count, seed and settings), so a pipeline rerun only
 rebuilds the cheap benchmarks. ``WORKDIR/cornell/benchmarks/<name>`` receives each
-configured benchmark (:mod:`graspdata.cornell.benchmarks`).
+configured benchmark (:mod:`graspdata.cornell.benchmarks`), and the benchmarks are
+published as the release ``RELEASES/<name>/<version>`` (:mod:`graspdata.cornell.release`)
+through the path every release kind shares.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from graspdata.config import CornellStageConfig
+from graspdata.config import CornellStageConfig, PipelineConfig
 from graspdata.cornell.benchmarks import (
     Benchmark,
     build_benchmark,
@@ -22,7 +24,10 @@ from graspdata.cornell.benchmarks import (
     write_benchmark,
 )
 from graspdata.cornell.reader import open_cornell
+from graspdata.cornell.release import SOURCE_LABEL, build_cornell_release
 from graspdata.cornell.synth import SynthesisSummary, synthesize
+from graspdata.release.layout import release_dir
+from graspdata.release.publish import PublishedRelease, publication_state, publish_release
 from graspdata.stage import Stage, StageContext, StageLine, StageStatus, StatusContext
 
 log = logging.getLogger(__name__)
@@ -35,6 +40,11 @@ class CornellStageSummary:
     synthesis: SynthesisSummary
     benchmarks: dict[str, Path] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    release: PublishedRelease | None = None
+
+    def published_paths(self) -> list[Path]:
+        """The release folder, when the benchmarks were published."""
+        return [self.release.path] if self.release is not None else []
 
 
 def cornell_data_dir(workdir: Path) -> Path:
@@ -66,7 +76,9 @@ def run_cornell_stage(
     shape_map = load_shape_map() if "shape" in config.benchmarks else None
     for name in config.benchmarks:
         result = build_benchmark(name, source, stage_seed, shape_map, config.train_fraction, images)
-        summary.benchmarks[name] = write_benchmark(result, source, cornell_benchmarks_dir(workdir))
+        summary.benchmarks[name] = write_benchmark(
+            result, source, cornell_benchmarks_dir(workdir), SOURCE_LABEL
+        )
         summary.warnings.extend(_benchmark_warnings(result.benchmark))
     for warning in summary.warnings:
         log.warning("cornell: %s", warning)
@@ -97,11 +109,40 @@ def _benchmark_warnings(benchmark: Benchmark) -> list[str]:
     return warnings
 
 
+def publish_cornell_release(
+    summary: CornellStageSummary,
+    config: PipelineConfig,
+    releases_dir: Path,
+    data_cards_dir: Path | None,
+) -> PublishedRelease:
+    """Publish the built benchmarks as ``RELEASES/<name>/<version>`` (checked, atomic)."""
+    section = config.cornell
+    assert section is not None
+    name = section.name or f"{config.pipeline.name}-cornell"
+    return publish_release(
+        release_dir(releases_dir, name, section.version),
+        lambda root: build_cornell_release(
+            root,
+            name,
+            section.version,
+            section.license,
+            summary.benchmarks,
+            summary.synthesis.manifest,
+            config.resolved(),
+        ),
+        data_cards_dir,
+        new_version_hint="publish under a new cornell.version",
+    )
+
+
 def _run(ctx: StageContext) -> CornellStageSummary:
-    """The Cornell stage of ``graspdata run``."""
+    """The Cornell stage of ``graspdata run``: build the benchmarks, publish the release."""
     assert ctx.config.cornell is not None
     result = run_cornell_stage(
         ctx.workdir, ctx.config.cornell, ctx.config.pipeline.seed, ctx.show_progress
+    )
+    result.release = publish_cornell_release(
+        result, ctx.config, ctx.releases_dir, ctx.data_cards_dir
     )
     synthesis = result.synthesis
     log.info(
@@ -110,19 +151,18 @@ def _run(ctx: StageContext) -> CornellStageSummary:
         "reused" if synthesis.reused else f"{synthesis.images_per_second:.2f} images/s",
         synthesis.out_dir,
         ", ".join(result.benchmarks),
-        cornell_benchmarks_dir(ctx.workdir),
+        result.release.path,
     )
     return result
 
 
 def _line(result: CornellStageSummary, seconds: float) -> StageLine:
     synthesis = result.synthesis
+    detail = ", ".join(result.benchmarks)
+    if result.release is not None:
+        detail += f"; {publication_state(result.release.already_published)}: {result.release.path}"
     return StageLine(
-        "cornell",
-        seconds,
-        f"{synthesis.images_written} images",
-        int(synthesis.reused),
-        detail=", ".join(result.benchmarks),
+        "cornell", seconds, f"{synthesis.images_written} images", int(synthesis.reused), detail
     )
 
 

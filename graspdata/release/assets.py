@@ -1,8 +1,7 @@
-"""Files every kind of release ships so its trials can be re-simulated, and republishing.
+"""Files every kind of release ships so its trials can be re-simulated.
 
 The object folders' meshes, hulls and MJCF go to ``meshes/<object_id>/``, the hand model
-folder to ``hand/``. ``same_as_published`` tells an idempotent rerun (the version exists
-with exactly the bytes just built) from an attempt to change a published version.
+folder to ``hand/``.
 """
 
 from __future__ import annotations
@@ -12,10 +11,10 @@ from pathlib import Path
 
 from graspdata.hands.spec import HandSpec
 from graspdata.release import layout
-from graspdata.release.manifest import list_files
+from graspdata.release.publish import ReleaseError
 
 
-class MissingAssetError(RuntimeError):
+class MissingAssetError(ReleaseError):
     """An object folder lacks a file a release must ship; the message names it."""
 
 
@@ -44,14 +43,3 @@ def copy_hand_files(hand: HandSpec, target_dir: Path) -> str:
             (Path(target_dir) / relative).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(path, Path(target_dir) / relative)
     return hand.mjcf_path.relative_to(source).as_posix()
-
-
-def same_as_published(built: Path, target: Path) -> bool:
-    """Whether ``target`` holds exactly the release just built in ``built``: the same
-    manifest bytes and every file on disk with the sha256 and size it lists."""
-    published = Path(target) / layout.MANIFEST
-    if not published.is_file():
-        return False
-    if published.read_bytes() != (Path(built) / layout.MANIFEST).read_bytes():
-        return False
-    return list_files(target) == list_files(built)

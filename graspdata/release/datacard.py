@@ -58,40 +58,37 @@ def _size_category(n: int) -> str:
     return next((label for bound, label in bounds if n < bound), "n>100M")
 
 
-def front_matter(facts: CardFacts) -> str:
-    """Hugging Face dataset-card YAML (strings JSON-quoted, which YAML reads as such)."""
-    m = facts.manifest
+def yaml_front_matter(
+    pretty_name: str,
+    license_id: str,
+    tags: Sequence[str],
+    n_records: int,
+    configs: Sequence[tuple[str, str]],
+) -> str:
+    """Hugging Face dataset-card YAML of any release kind (strings JSON-quoted, which YAML
+    reads as such); ``configs`` are (config name, data files), the first the default."""
     q = json.dumps
-    pretty_name = f"{m['name']} {m['version']}: {m['hand']['name']} grasps validated in MuJoCo"
-    lines = [
-        "---",
-        f"pretty_name: {q(pretty_name)}",
-        f"license: {q(facts.license)}",
-        "task_categories:",
-        "- robotics",
-        "tags:",
-        *[
-            f"- {t}"
-            for t in (
-                "grasping",
-                "dexterous-grasping",
-                "continual-learning",
-                "mujoco",
-                "point-cloud",
-            )
-        ],
-        f"- {q(m['hand']['name'])}",
-        "size_categories:",
-        f"- {_size_category(m['counts']['grasps_total'])}",
-        "configs:",
-        "- config_name: grasps",
-        "  default: true",
-        f"  data_files: {q(f'{GRASPS_DIR}/part-*.parquet')}",
-        "- config_name: objects",
-        f"  data_files: {q(OBJECTS_TABLE)}",
-        "---",
-    ]
-    return "\n".join(lines) + "\n"
+    lines = ["---", f"pretty_name: {q(pretty_name)}", f"license: {q(license_id)}"]
+    lines += ["task_categories:", "- robotics", "tags:", *[f"- {t}" for t in tags]]
+    lines += ["size_categories:", f"- {_size_category(n_records)}", "configs:"]
+    for index, (name, files) in enumerate(configs):
+        lines += [f"- config_name: {name}", *(["  default: true"] if index == 0 else [])]
+        lines.append(f"  data_files: {q(files)}")
+    return "\n".join([*lines, "---"]) + "\n"
+
+
+def front_matter(facts: CardFacts) -> str:
+    """The grasp card's front matter."""
+    m = facts.manifest
+    hand = m["hand"]["name"]
+    tags = ("grasping", "dexterous-grasping", "continual-learning", "mujoco", "point-cloud")
+    return yaml_front_matter(
+        f"{m['name']} {m['version']}: {hand} grasps validated in MuJoCo",
+        facts.license,
+        [*tags, json.dumps(hand)],
+        m["counts"]["grasps_total"],
+        [("grasps", f"{GRASPS_DIR}/part-*.parquet"), ("objects", OBJECTS_TABLE)],
+    )
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:

@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from graspdata.release import layout
+from graspdata.release.reader import Release, open_release
 
 _EXAMPLES = 5
 
@@ -160,11 +160,6 @@ def _differs(a: pa.Array, b: pa.Array) -> np.ndarray:
     return differ | (both & ~equal)
 
 
-def _object_grasps(release: Path, record: dict[str, Any]) -> pa.Table:
-    part = pq.ParquetFile(release / record["grasps_file"])
-    return part.read_row_groups(layout.object_row_groups(record))
-
-
 def _compare_grasps(diff: ReleaseDiff, a: pa.Table, b: pa.Table) -> None:
     ids_a, ids_b = a.column("grasp_id"), b.column("grasp_id")
     in_b = np.asarray(pc.is_in(ids_a, ids_b).to_numpy(zero_copy_only=False), bool)
@@ -188,29 +183,19 @@ def _compare_grasps(diff: ReleaseDiff, a: pa.Table, b: pa.Table) -> None:
             diff._example(name, [ids[int(i)].as_py() for i in rows[:_EXAMPLES]])
 
 
-def _read(release: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
-    manifest_path = release / layout.MANIFEST
-    try:
-        manifest = json.loads(manifest_path.read_text())
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{manifest_path}: no such file (not a release?)") from None
-    rows = pq.read_table(release / layout.OBJECTS_TABLE).to_pylist()
-    return manifest, {r["object_id"]: r for r in rows}
-
-
 def diff_releases(a: Path, b: Path) -> ReleaseDiff:
     """Everything that differs from release ``a`` to release ``b``."""
-    a, b = Path(a), Path(b)
-    manifest_a, objects_a = _read(a)
-    manifest_b, objects_b = _read(b)
+    release_a, release_b = open_release(a), open_release(b)
+    objects_a, objects_b = release_a.object_rows(), release_b.object_rows()
     diff = ReleaseDiff(str(a), str(b))
     skip = {"files", "experience_order"}
-    flat_a = _flatten({k: v for k, v in manifest_a.items() if k not in skip})
-    flat_b = _flatten({k: v for k, v in manifest_b.items() if k not in skip})
+    flat_a = _flatten(release_a.manifest.model_dump(mode="json", exclude=skip, exclude_none=True))
+    flat_b = _flatten(release_b.manifest.model_dump(mode="json", exclude=skip, exclude_none=True))
     for key in sorted(set(flat_a) | set(flat_b)):
         if flat_a.get(key) != flat_b.get(key):
             diff.manifest.append((key, flat_a.get(key), flat_b.get(key)))
-    diff.experience_order_changed = manifest_a["experience_order"] != manifest_b["experience_order"]
+    order_a, order_b = release_a.manifest.experience_order, release_b.manifest.experience_order
+    diff.experience_order_changed = order_a != order_b
     diff.objects_added = [o for o in objects_b if o not in objects_a]
     diff.objects_removed = [o for o in objects_a if o not in objects_b]
     location = {"experience_index", "grasps_file", *layout.ROW_GROUP_COLUMNS.values()}
@@ -222,8 +207,8 @@ def diff_releases(a: Path, b: Path) -> ReleaseDiff:
                 diff.objects_changed[object_id] = changed
     for object_id in sorted(set(objects_a) | set(objects_b)):
         row_a, row_b = objects_a.get(object_id), objects_b.get(object_id)
-        grasps_a = _object_grasps(a, row_a) if row_a is not None and row_a["kept"] else None
-        grasps_b = _object_grasps(b, row_b) if row_b is not None and row_b["kept"] else None
+        grasps_a = _object_grasps(release_a, row_a)
+        grasps_b = _object_grasps(release_b, row_b)
         if grasps_a is None and grasps_b is None:
             continue
         if grasps_a is None:
@@ -231,10 +216,17 @@ def diff_releases(a: Path, b: Path) -> ReleaseDiff:
         if grasps_b is None:
             grasps_b = grasps_a.schema.empty_table()
         _compare_grasps(diff, grasps_a, grasps_b)
-    files_a, files_b = manifest_a["files"], manifest_b["files"]
+    files_a, files_b = release_a.manifest.files, release_b.manifest.files
     diff.files_added = sorted(set(files_b) - set(files_a))
     diff.files_removed = sorted(set(files_a) - set(files_b))
     diff.files_changed = sorted(
-        p for p in set(files_a) & set(files_b) if files_a[p]["sha256"] != files_b[p]["sha256"]
+        p for p in set(files_a) & set(files_b) if files_a[p].sha256 != files_b[p].sha256
     )
     return diff
+
+
+def _object_grasps(release: Release, record: dict[str, Any] | None) -> pa.Table | None:
+    """A kept object's grasps, all splits (None for an absent or dropped object)."""
+    if record is None or not record["kept"]:
+        return None
+    return release.experience(record["object_id"]).read_grasps()

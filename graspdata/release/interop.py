@@ -24,10 +24,10 @@ import h5py
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
-from graspdata.atomic import atomic_path, sha256_file
+from graspdata.atomic import atomic_path
 from graspdata.release import layout
+from graspdata.release.reader import Experience, Release, ReleaseFormatError, open_release
 from graspdata.rotations import quaternion_matrices
 from graspdata.schemas import arrow_schema
 
@@ -112,27 +112,25 @@ def _inertia(mjcf: Path) -> np.ndarray:
 
 
 def _write_object_file(
-    path: Path,
-    grasps: pa.Table,
-    record: dict[str, Any],
-    manifest: dict[str, Any],
-    manifest_sha256: str,
-    inertia: np.ndarray,
+    path: Path, release: Release, experience: Experience, record: dict[str, Any]
 ) -> None:
+    grasps = experience.read_grasps()
+    inertia = _inertia(experience.mesh_dir / layout.MJCF_FILE)
+    manifest, hand = release.manifest, release.manifest.hand
     with atomic_path(path) as tmp, h5py.File(tmp, "w", track_order=True) as file:
         file["grasps/transforms"] = transforms(grasps)
         file[f"{QUALITIES}/object_in_gripper"] = _success(grasps)
         for key, column in DRIFT_KEYS.items():
             values = grasps.column(column).to_numpy(zero_copy_only=False).astype(np.float64)
             file[f"{QUALITIES}/{key}"] = values
-        hand = manifest["hand"]
-        file["gripper/type"] = np.bytes_(hand["name"])
+        file["gripper/type"] = np.bytes_(hand.name)
         file["gripper/configuration"] = _fixed_matrix(
-            grasps.column("joint_angles"), len(hand["joint_names"]), np.nan
+            grasps.column("joint_angles"), len(hand.joint_names), np.nan
         )
-        file["gripper/joint_names"] = np.array([n.encode() for n in hand["joint_names"]])
-        object_id = record["object_id"]
-        file["object/file"] = np.bytes_(f"{layout.MESHES_DIR}/{object_id}/{layout.MESH_FILE}")
+        file["gripper/joint_names"] = np.array([n.encode() for n in hand.joint_names])
+        object_id = experience.object_id
+        mesh = experience.mesh_dir.relative_to(release.root) / layout.MESH_FILE
+        file["object/file"] = np.bytes_(mesh.as_posix())
         file["object/scale"] = 1.0
         file["object/mass"] = float(record["mass_kg"])
         file["object/density"] = float(record["density_kg_m3"])
@@ -143,12 +141,12 @@ def _write_object_file(
             _write_column(file, name, grasps.column(name))
         attributes = {
             "object_id": object_id,
-            "experience_index": int(record["experience_index"]),
-            "release_name": manifest["name"],
-            "release_version": manifest["version"],
-            "release_manifest_sha256": manifest_sha256,
-            "hand_root_body": hand["root_body"],
-            "simulator": "mujoco " + ", ".join(manifest["simulation"]["mujoco_versions"]),
+            "experience_index": experience.index,
+            "release_name": manifest.name,
+            "release_version": manifest.version,
+            "release_manifest_sha256": release.content_sha256,
+            "hand_root_body": hand.root_body,
+            "simulator": "mujoco " + ", ".join(manifest.simulation.mujoco_versions),
             "columns": json.dumps(grasps.column_names),
         }
         file["graspdata"].attrs.update(attributes)
@@ -156,22 +154,17 @@ def _write_object_file(
 
 def export_hdf5(release: Path, out_dir: Path) -> list[Path]:
     """Write ``<object_id>.h5`` for every kept object of ``release`` into ``out_dir``."""
-    release, out_dir = Path(release), Path(out_dir)
-    manifest_path = release / layout.MANIFEST
     try:
-        manifest = json.loads(manifest_path.read_text())
-    except FileNotFoundError:
-        raise InteropError(f"{manifest_path}: no such file (not a release?)") from None
-    objects = {r["object_id"]: r for r in pq.read_table(release / layout.OBJECTS_TABLE).to_pylist()}
+        opened = open_release(release)
+    except ReleaseFormatError as error:
+        raise InteropError(str(error)) from None
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    records = opened.object_rows()
     written = []
-    for object_id in manifest["experience_order"]:
-        record = objects[object_id]
-        part = pq.ParquetFile(release / record["grasps_file"])
-        grasps = part.read_row_groups(layout.object_row_groups(record))
-        inertia = _inertia(release / layout.MESHES_DIR / object_id / layout.MJCF_FILE)
-        path = out_dir / f"{object_id}.h5"
-        _write_object_file(path, grasps, record, manifest, sha256_file(manifest_path), inertia)
+    for experience in opened.experiences():
+        path = out_dir / f"{experience.object_id}.h5"
+        _write_object_file(path, opened, experience, records[experience.object_id])
         written.append(path)
     return written
 

@@ -8,9 +8,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# Every release kind's manifest names its kind and format version the same way.
 # Bump the major version when a reader of the previous layout would misread a release.
 # 2.0.0: one row group per (object, split) instead of one per object.
-FORMAT_VERSION = "2.0.0"
+# 3.0.0: the manifest names its kind ("kind": "grasps"); the files are unchanged.
+KIND = "grasps"
+FORMAT_VERSION = "3.0.0"
 
 # Where releases and data card copies go unless told: folders of the current directory.
 DEFAULT_RELEASES_DIR = Path("releases")

@@ -42,6 +42,7 @@ from graspdata.release.plan import (
     plan_release,
     split_settings,
 )
+from graspdata.release.publish import publication_state
 from graspdata.release.split import split_table
 from graspdata.release.trials import read_trial_params, read_trials
 from graspdata.release.writer import ReleaseExistsError, ReleaseSummary, write_release
@@ -258,12 +259,6 @@ def _run_release(ctx: StageContext) -> ReleaseSummary:
         ctx.data_cards_dir,
         force_version=ctx.options.get("force_version"),
     )
-    log.info(
-        "release: %s %s (content sha256 %s)",
-        "already published, identical:" if summary.already_published else "published",
-        summary.path,
-        summary.content_sha256,
-    )
     return summary
 
 
@@ -289,7 +284,7 @@ def _split_line(summary: SplitSummary, seconds: float) -> StageLine:
 
 
 def _release_line(release: ReleaseSummary, seconds: float) -> StageLine:
-    state = "already published, identical" if release.already_published else "published"
+    state = publication_state(release.already_published)
     return StageLine(
         "release",
         seconds,

@@ -1,9 +1,7 @@
-"""Write a release folder ``RELEASES/<name>/<version>/`` from a plan, atomically.
+"""The grasp release kind's build step: a plan's grasps, objects, clouds, meshes and hand.
 
-Everything is built in a hidden temporary folder beside the target and renamed into
-place only when complete (and, by default, when ``graspdata check`` finds nothing
-wrong with it), so a reader sees either no release or a whole one. A published
-version is immutable: the target must not exist, and the rename never replaces one.
+Publishing (staging, the full check, the atomic rename, the identical-republish rule,
+the data card copy) is the shared path of every kind, :mod:`graspdata.release.publish`.
 
 Determinism: part files, tables and the Zarr store are pure functions of the data,
 JSON is written with sorted keys, PNGs without a software stamp, nothing carries a
@@ -14,9 +12,7 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import shutil
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,14 +22,20 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from graspdata.atomic import sha256_bytes, sha256_json, staging_dir, write_bytes_atomic
+from graspdata.atomic import sha256_json
 from graspdata.release import layout
-from graspdata.release.assets import same_as_published
+from graspdata.release.assets import copy_hand_files, copy_object_files
 from graspdata.release.clouds import write_clouds
 from graspdata.release.datacard import CardFacts, render_data_card, write_plots
 from graspdata.release.grasp_files import GraspPartWriter
-from graspdata.release.manifest import list_files, manifest_bytes, software_versions
+from graspdata.release.manifest import software_versions
 from graspdata.release.plan import ReleasePlan
+from graspdata.release.publish import (
+    BuiltRelease,
+    ReleaseError,
+    ReleaseExistsError,
+    publish_release,
+)
 from graspdata.release.split import split_table
 from graspdata.release.stats import GraspStats
 from graspdata.release.trials import TRIAL_PARAMS_NAME, read_trials
@@ -43,14 +45,6 @@ from graspdata.workdir import objects_dir, trial_path, trials_dir
 LABEL_AUDIT_NAME = "audit.json"  # written by graspdata.sim.stage.run_label_audit
 
 log = logging.getLogger(__name__)
-
-
-class ReleaseError(RuntimeError):
-    """A release that cannot be written; the message is one line naming the path."""
-
-
-class ReleaseExistsError(ReleaseError):
-    """The target version is already published (published versions are immutable)."""
 
 
 @dataclass
@@ -130,14 +124,7 @@ def _copy_object_assets(root: Path, plan: ReleasePlan) -> list[tuple[np.ndarray,
     clouds = []
     for object_id in plan.experience_order:
         source = objects_dir(plan.workdir) / object_id
-        target = root / layout.MESHES_DIR / object_id
-        target.mkdir(parents=True)
-        files = [source / layout.MESH_FILE, source / layout.MJCF_FILE]
-        files += sorted(source.glob(layout.HULL_GLOB))
-        for path in files:
-            if not path.is_file():
-                raise ReleaseError(f"{path}: missing (object folder incomplete; rerun objects)")
-            shutil.copyfile(path, target / path.name)
+        copy_object_files(source, root / layout.MESHES_DIR / object_id)
         try:
             with np.load(source / "cloud.npz") as cloud:
                 clouds.append((cloud["points"], cloud["normals"]))
@@ -157,19 +144,6 @@ def _label_audit(workdir: Path) -> dict[str, Any]:
     return {"label_audit": {k: audit[k] for k in keys if k in audit}}
 
 
-def _copy_hand(root: Path, plan: ReleasePlan) -> str:
-    """Copy the hand model folder into ``hand/``; return the MJCF's release path."""
-    source = plan.hand.mjcf_path.parent
-    target = root / layout.HAND_DIR
-    for path in sorted(source.rglob("*")):
-        relative = path.relative_to(source)
-        hidden = any(part.startswith((".", "__")) for part in relative.parts)
-        if path.is_file() and not hidden and path.suffix not in (".py", ".pyc"):
-            (target / relative).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, target / relative)
-    return f"{layout.HAND_DIR}/{plan.hand.mjcf_path.relative_to(source).as_posix()}"
-
-
 def _manifest_core(
     plan: ReleasePlan,
     rows: list[dict[str, Any]],
@@ -182,6 +156,7 @@ def _manifest_core(
     hand = plan.hand
     reasons = plan.filter_result.reason_counts
     return {
+        "kind": layout.KIND,
         "format_version": layout.FORMAT_VERSION,
         "name": plan.name,
         "version": plan.version,
@@ -241,8 +216,8 @@ def _manifest_core(
     }
 
 
-def _build(root: Path, plan: ReleasePlan) -> tuple[dict[str, Any], CardFacts]:
-    """Write every file of the release under ``root``; return the manifest and card facts."""
+def _build(root: Path, plan: ReleasePlan) -> BuiltRelease:
+    """Write every file of the release but the card and manifest under ``root``."""
     stats = GraspStats()
     parts, outputs = _write_grasps(root, plan, stats)
     rows = _object_rows(plan, outputs)
@@ -252,55 +227,12 @@ def _build(root: Path, plan: ReleasePlan) -> tuple[dict[str, Any], CardFacts]:
     points_per_cloud = write_clouds(
         root / layout.CLOUDS, plan.experience_order, range(len(clouds)), clouds
     )
-    mjcf = _copy_hand(root, plan)
+    mjcf = f"{layout.HAND_DIR}/{copy_hand_files(plan.hand, root / layout.HAND_DIR)}"
     shutil.copyfile(trials_dir(plan.workdir) / TRIAL_PARAMS_NAME, root / layout.TRIAL_PARAMS)
     core = _manifest_core(plan, rows, stats, parts, mjcf, points_per_cloud)
     facts = CardFacts(core, rows, stats, plan.license, plan.trial_params)
     write_plots(root, facts)
-    (root / layout.DATA_CARD).write_text(render_data_card(facts))
-    manifest = {**core, "files": list_files(root)}
-    (root / layout.MANIFEST).write_bytes(manifest_bytes(manifest))
-    return manifest, facts
-
-
-def _verify(root: Path, target: Path) -> None:
-    from graspdata.checks import check_release
-
-    report = check_release(root)
-    if not report.ok:
-        lines = [str(p) for p in report.problems[:5]]
-        raise ReleaseError(
-            f"{target}: the built release fails its checks, nothing published: " + "; ".join(lines)
-        )
-
-
-def publish_dir(source: Path, target: Path) -> None:
-    """Rename ``source`` to ``target``, which must not exist (never replaces a release)."""
-    if target.exists():
-        raise ReleaseExistsError(f"{target}: already exists; published versions are immutable")
-    os.rename(source, target)
-
-
-def publish_or_confirm(
-    built: Path, target: Path, verify: Callable[[], None] | None, conflict: str
-) -> bool:
-    """Publish the release built in ``built`` as ``target``, or confirm an identical one.
-
-    A published version never changes: when ``target`` exists, identical content
-    (same manifest bytes, every file with the hash and size it lists) is an idempotent
-    success and ``built`` is discarded (returns True); different content raises
-    ``ReleaseExistsError(conflict)``. Otherwise ``verify`` runs, then the folder is
-    renamed into place (returns False).
-    """
-    if target.exists():
-        if not same_as_published(built, target):
-            raise ReleaseExistsError(conflict)
-        shutil.rmtree(built)
-        return True
-    if verify is not None:
-        verify()
-    publish_dir(built, target)
-    return False
+    return BuiltRelease(core, lambda prefix: render_data_card(facts, plot_prefix=prefix))
 
 
 def write_release(
@@ -313,31 +245,20 @@ def write_release(
     a rerun of a finished ``graspdata run`` must succeed), different content is a
     ``ReleaseExistsError``, since a published version never changes.
     """
-    target = layout.release_dir(releases_dir, plan.name, plan.version)
-    tmp = staging_dir(target.parent, plan.version)
-    try:
-        manifest, facts = _build(tmp, plan)
-        built = sha256_bytes((tmp / layout.MANIFEST).read_bytes())
-        conflict = (
-            f"{target}: version {plan.version} is already published with different "
-            f"content (this build's manifest sha256 is {built[:12]}) and is "
-            "immutable; publish under a new version with --force NEW_VERSION"
-        )
-        check = (lambda: _verify(tmp, target)) if verify else None
-        already_published = publish_or_confirm(tmp, target, check, conflict)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    content_sha256 = sha256_bytes((target / layout.MANIFEST).read_bytes())
-    copy = None
-    if data_cards_dir is not None:
-        copy = layout.data_card_copy_path(data_cards_dir, plan.name)
-        prefix = Path(os.path.relpath(target, copy.parent)).as_posix() + "/"
-        write_bytes_atomic(copy, render_data_card(facts, plot_prefix=prefix).encode())
-    state = "already published, identical" if already_published else "published"
-    log.info(
-        "release %s %s %s: %s (sha256 %s)", plan.name, plan.version, state, target, content_sha256
+    published = publish_release(
+        layout.release_dir(releases_dir, plan.name, plan.version),
+        lambda root: _build(root, plan),
+        data_cards_dir,
+        verify,
+        new_version_hint="publish under a new version with --force NEW_VERSION",
     )
     return ReleaseSummary(
-        target, content_sha256, manifest["counts"], copy, already_published=already_published
+        published.path,
+        published.content_sha256,
+        published.manifest["counts"],
+        published.data_card_copy,
+        already_published=published.already_published,
     )
+
+
+__all__ = ["ReleaseError", "ReleaseExistsError", "ReleaseSummary", "write_release"]

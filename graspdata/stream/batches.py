@@ -32,8 +32,9 @@ import zarr
 
 from graspdata.release import layout
 from graspdata.release.clouds import CLOUD_CHUNK_OBJECTS
-from graspdata.stream.columns import GraspArrays, NullItemError, read_split_row_groups
-from graspdata.stream.release import Experience, Release, ReleaseFormatError
+from graspdata.release.nulls import NullItemError
+from graspdata.release.reader import Experience, Release, ReleaseFormatError
+from graspdata.stream.columns import GraspArrays, read_split_row_groups
 from graspdata.transforms import Augmentation
 
 CloudMode = Literal["per_batch", "per_sample"]

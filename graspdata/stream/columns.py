@@ -27,6 +27,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from graspdata.release.nulls import check_null_items
+
 SAMPLE_COLUMNS = (
     "grasp_id",
     "split",
@@ -149,37 +151,6 @@ def _selected_rows(table: pa.Table, split: str | None, only_successful: bool) ->
     if len(rows) and rows[-1] - rows[0] + 1 == len(rows):
         return slice(int(rows[0]), int(rows[-1]) + 1)
     return rows
-
-
-LIST_COLUMNS = ("wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
-
-
-class NullItemError(ValueError):
-    """A list column holds a null item: a value nobody can train on (NaN written by pandas)."""
-
-
-def check_null_items(table: pa.Table) -> None:
-    """Refuse a row group whose pose or θ lists hold a null item, naming grasp and column.
-
-    The common case costs nothing: an Arrow child array without a validity bitmap
-    counts no nulls, and chunks are inspected as they are (no copy). A row may be null
-    as a whole (a released failure without a settled grasp streams as NaN); an item
-    inside a list may not.
-    """
-    for name in LIST_COLUMNS:
-        first_row = 0
-        for chunk in table.column(name).chunks:
-            if chunk.values.null_count:
-                flat = pc.list_flatten(chunk)
-                if flat.null_count:  # else the nulls lie outside this slice
-                    nulls = np.flatnonzero(flat.is_null().to_numpy(zero_copy_only=False))
-                    row = first_row + int(pc.list_parent_indices(chunk).to_numpy()[nulls[0]])
-                    grasp_id = table.column("grasp_id")[row].as_py()
-                    object_id = grasp_id.rsplit("-", 1)[0] if grasp_id else "?"
-                    raise NullItemError(
-                        f"object {object_id}, grasp {grasp_id}: {name} has a null item"
-                    )
-            first_row += len(chunk)
 
 
 def grasp_arrays(

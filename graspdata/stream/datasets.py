@@ -19,7 +19,7 @@ from torch.utils.data import Dataset
 from graspdata.stream.batches import ExperienceReader, batch_to_torch, make_batch
 
 if TYPE_CHECKING:
-    from graspdata.stream.release import Experience
+    from graspdata.release.reader import Experience
 
 
 class ExperienceDataset(Dataset):

@@ -36,6 +36,7 @@ import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
 from graspdata.release.layout import SPLITS
+from graspdata.release.reader import Release
 from graspdata.stream.batches import (
     CLOUD_MODES,
     CloudMode,
@@ -46,7 +47,7 @@ from graspdata.stream.batches import (
 )
 from graspdata.stream.gather import IIDGather, OrderedGather
 from graspdata.stream.order import EpochOrder, Partition
-from graspdata.stream.release import Release, open_release
+from graspdata.stream.release import open_release
 from graspdata.transforms import Augmentation
 
 STATE_FORMAT = "graspdata.stream/1"

@@ -8,7 +8,6 @@ with the grasp card's helpers. No date, so the card hashes the same for the same
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
@@ -17,7 +16,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from graspdata.release.datacard import markdown_table, save_png
+from graspdata.release.datacard import markdown_table, save_png, yaml_front_matter
 from graspdata.tactile import layout
 
 PLOT_FILES = {
@@ -26,33 +25,14 @@ PLOT_FILES = {
 }
 
 
-def _size_category(n: int) -> str:
-    for bound, label in ((1_000, "n<1K"), (10_000, "1K<n<10K"), (100_000, "10K<n<100K")):
-        if n < bound:
-            return label
-    return "n>100K"
-
-
 def _front_matter(m: Mapping[str, Any], license_id: str) -> str:
-    q = json.dumps
-    pretty = f"{m['name']} {m['version']}: visual-tactile grasp trials of the {m['hand']['name']}"
-    lines = [
-        "---",
-        f"pretty_name: {q(pretty)}",
-        f"license: {q(license_id)}",
-        "task_categories:",
-        "- robotics",
-        "tags:",
-        *[f"- {t}" for t in ("grasping", "tactile", "grasp-stability", "mujoco", "multimodal")],
-        "size_categories:",
-        f"- {_size_category(m['counts']['trials'])}",
-        "configs:",
-        "- config_name: trials",
-        "  default: true",
-        f"  data_files: {q(layout.TRIALS_TABLE)}",
-        "---",
-    ]
-    return "\n".join(lines) + "\n"
+    return yaml_front_matter(
+        f"{m['name']} {m['version']}: visual-tactile grasp trials of the {m['hand']['name']}",
+        license_id,
+        ("grasping", "tactile", "grasp-stability", "mujoco", "multimodal"),
+        m["counts"]["trials"],
+        [("trials", layout.TRIALS_TABLE)],
+    )
 
 
 def _rates(

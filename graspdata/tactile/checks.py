@@ -1,8 +1,8 @@
-"""Checks of a published visual-tactile release (``graspdata check`` on kind ``visual-tactile``).
+"""The visual-tactile release kind: its manifest rules and content checks.
 
-The integrity checks are the grasp releases' (``graspdata.checks.files``: safe paths,
-every listed file present with its size and sha256, nothing unlisted) and so is the
-report (``CheckReport``). The content checks are this kind's: the trial table against
+The shared runner (:mod:`graspdata.checks.runner`) checks the manifest, safe paths,
+every listed file with its size and sha256, and nothing unlisted. The content checks are
+this kind's: the trial table against
 its schema, labels against the recorded sequences (a drop time is where the stored
 displacement first crosses the drop threshold; slip precedes the drop), the complete
 condition grid, counts, the per-object 80:20 split, the Zarr arrays' shapes, chunks and
@@ -11,11 +11,9 @@ values, the assets needed to re-simulate, and the data card.
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import json
 from collections import Counter
-from collections.abc import Iterator
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -24,20 +22,15 @@ import numpy as np
 import pyarrow.parquet as pq
 
 from graspdata.checks.assets import check_data_card
-from graspdata.checks.files import check_listed_files, check_paths
 from graspdata.checks.report import CheckReport
+from graspdata.release.kinds import ReleaseKind
 from graspdata.release.manifest import manifest_schema_problems
 from graspdata.release.paths import path_problem
 from graspdata.release.split import expected_counts
 from graspdata.schemas import table_problems
 from graspdata.tactile import layout
 
-CHECKS: tuple[tuple[str, str], ...] = (
-    ("manifest-schema", "manifest.json obeys schemas/tactile-manifest.schema.json"),
-    ("manifest-paths", "manifest paths are relative and stay inside the release"),
-    ("files-present", "every file the manifest lists exists"),
-    ("file-hashes", "file sizes and sha256 equal the manifest"),
-    ("unlisted-files", "every file of the release is listed in the manifest"),
+CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schema", "trials.parquet obeys schemas/tactile-trials.schema.json"),
     ("conditions", "every object x weight x force x direction x trial once, consistent factors"),
     ("counts", "trial, object, split and label counts equal the manifest"),
@@ -49,31 +42,6 @@ CHECKS: tuple[tuple[str, str], ...] = (
     ("data-card", "data_card.md has front matter, the datasheet sections and its plots"),
 )
 _TIME_TOLERANCE_S = 1e-6
-
-
-@contextlib.contextmanager
-def _guard(report: CheckReport, check: str, file: str) -> Iterator[None]:
-    """Turn a crash on malformed input into a problem naming the file."""
-    try:
-        yield
-    except Exception as error:  # noqa: BLE001 - the checker must survive any corrupt input
-        first = str(error).splitlines()[0] if str(error) else ""
-        report.add(check, file, f"cannot be checked: {type(error).__name__}: {first}")
-
-
-def _read_manifest(root: Path, report: CheckReport) -> dict[str, Any] | None:
-    path = root / layout.MANIFEST
-    try:
-        manifest = json.loads(path.read_text())
-    except FileNotFoundError:
-        report.add("manifest-schema", layout.MANIFEST, "missing")
-        return None
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        report.add("manifest-schema", layout.MANIFEST, f"not valid JSON ({error})")
-        return None
-    for problem in manifest_schema_problems(manifest, layout.MANIFEST_SCHEMA):
-        report.add("manifest-schema", layout.MANIFEST, problem)
-    return manifest if isinstance(manifest, dict) else None
 
 
 def _check_conditions(
@@ -326,25 +294,14 @@ def _check_assets(root: Path, manifest: dict[str, Any], report: CheckReport) -> 
         report.add("assets", manifest["protocol"]["file"], "hashes != manifest protocol hashes")
 
 
-def check_tactile_release(path: Path) -> CheckReport:
-    """Run every check on the visual-tactile release folder ``path``."""
-    root = Path(path)
-    report = CheckReport(root, CHECKS)
-    if not root.is_dir():
-        report.add("files-present", str(root), "not a release folder")
-        return report
-    manifest = _read_manifest(root, report)
-    if manifest is None:
-        for name, _ in CHECKS[1:]:
-            report.skip(name, "manifest.json is missing or not a JSON object")
-        return report
-    safe: set[str] = set()
-    with _guard(report, "manifest-paths", layout.MANIFEST):
-        safe = check_paths(root, manifest, report)
-    with _guard(report, "file-hashes", layout.MANIFEST):
-        check_listed_files(root, manifest, safe, report)
+def _check_content(root: Path, manifest: dict[str, Any], report: CheckReport) -> None:
+    """Every content check of a visual-tactile release."""
+    if manifest_schema_problems(manifest, layout.MANIFEST_SCHEMA):
+        for name, _ in CONTENT_CHECKS:
+            report.skip(name, "manifest.json breaks its schema")
+        return
     rows: list[dict[str, Any]] | None = None
-    with _guard(report, "table-schema", layout.TRIALS_TABLE):
+    with report.guard("table-schema", layout.TRIALS_TABLE):
         table = pq.read_table(root / layout.TRIALS_TABLE)
         problems = table_problems(table, layout.TRIALS_SCHEMA)
         for problem in problems:
@@ -359,22 +316,32 @@ def check_tactile_release(path: Path) -> CheckReport:
             ("counts", _check_counts),
             ("split", _check_split),
         ):
-            with _guard(report, check, layout.TRIALS_TABLE):
+            with report.guard(check, layout.TRIALS_TABLE):
                 function(rows, manifest, report)
         arrays = None
-        with _guard(report, "arrays", layout.TRIALS_ZARR):
+        with report.guard("arrays", layout.TRIALS_ZARR):
             arrays = _check_arrays(root, rows, manifest, report)
         if arrays is None:
             for check in ("finite-values", "labels"):
                 report.skip(check, "trials.zarr is missing or malformed")
         else:
-            with _guard(report, "labels", layout.TRIALS_ZARR):
+            with report.guard("labels", layout.TRIALS_ZARR):
                 protocol = json.loads((root / manifest["protocol"]["file"]).read_text())["protocol"]
                 bounds = _phase_bounds_s(manifest)
                 for row in rows:
                     _check_trial(row, arrays, protocol, bounds, report)
-    with _guard(report, "assets", layout.MESHES_DIR):
+    with report.guard("assets", layout.MESHES_DIR):
         _check_assets(root, manifest, report)
-    with _guard(report, "data-card", layout.DATA_CARD):
+    with report.guard("data-card", layout.DATA_CARD):
         check_data_card(root, report)
     return report
+
+
+RELEASE_KIND = ReleaseKind(
+    name=layout.KIND,
+    format_version=layout.FORMAT_VERSION,
+    schema=layout.MANIFEST_SCHEMA,
+    content_checks=CONTENT_CHECKS,
+    manifest_problems=lambda manifest: manifest_schema_problems(manifest, layout.MANIFEST_SCHEMA),
+    check_content=_check_content,
+)

@@ -1,10 +1,9 @@
 """Publish the visual-tactile trials as a release ``RELEASES/<name>/<version>/``.
 
-The mechanisms are the grasp releases': the folder is built under a hidden temporary
-name beside the target, checked (``graspdata check``), then renamed into place; a
-published version never changes (rebuilding it with identical bytes is an idempotent
-success, anything else an error); ``manifest.json`` lists the sha256 and size of every
-file and carries no timestamp, so the same inputs give the same bytes.
+This module is the kind's build step; publishing is the path every release kind shares
+(:mod:`graspdata.release.publish`: staging folder, full check, atomic rename, the
+identical-republish rule, the data card copy), and ``manifest.json`` lists the sha256
+and size of every file and carries no timestamp, so the same inputs give the same bytes.
 
 Contents (``graspdata.tactile.layout``):
 
@@ -25,8 +24,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -38,20 +35,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import zarr
 
-from graspdata.atomic import (
-    sha256_bytes,
-    sha256_json,
-    staging_dir,
-    write_bytes_atomic,
-    write_json_atomic,
-)
+from graspdata.atomic import sha256_json, write_json_atomic
 from graspdata.hands import HandSpec
 from graspdata.release.assets import copy_hand_files, copy_object_files
 from graspdata.release.clouds import chunk_codec
-from graspdata.release.layout import data_card_copy_path, release_dir
-from graspdata.release.manifest import list_files, manifest_bytes, software_versions
+from graspdata.release.layout import release_dir
+from graspdata.release.manifest import software_versions
+from graspdata.release.publish import BuiltRelease, ReleaseError, publish_release
 from graspdata.release.split import assign_splits
-from graspdata.release.writer import ReleaseError, publish_or_confirm
 from graspdata.schemas import arrow_schema
 from graspdata.tactile import layout
 from graspdata.tactile.card import render_card, write_plots
@@ -269,7 +260,7 @@ def _build(
     jobs: list[TactileJob],
     settings: TactileReleaseSettings,
     unstable: int,
-) -> tuple[dict[str, Any], pa.Table]:
+) -> BuiltRelease:
     tables = [read_shard_table(job) for job in jobs]
     table = _split_rows(tables, jobs, settings)
     pq.write_table(table, root / layout.TRIALS_TABLE, compression="zstd")
@@ -303,21 +294,9 @@ def _build(
     )
     core = _manifest_core(settings, table, mjcf, tactile_mjcf, unstable)
     write_plots(root, table)
-    (root / layout.DATA_CARD).write_text(render_card(core, table, settings.license))
-    manifest = {**core, "files": list_files(root)}
-    (root / layout.MANIFEST).write_bytes(manifest_bytes(manifest))
-    return manifest, table
-
-
-def _verify(root: Path, target: Path) -> None:
-    from graspdata.tactile.checks import check_tactile_release
-
-    report = check_tactile_release(root)
-    if not report.ok:
-        lines = "; ".join(str(p) for p in report.problems[:5])
-        raise ReleaseError(
-            f"{target}: the built release fails its checks, nothing published: {lines}"
-        )
+    return BuiltRelease(
+        core, lambda prefix: render_card(core, table, settings.license, plot_prefix=prefix)
+    )
 
 
 def publish_tactile_release(
@@ -330,30 +309,18 @@ def publish_tactile_release(
     verify: bool = True,
 ) -> TactileReleaseSummary:
     """Build the release from the jobs' shards and publish it (checked unless ``verify`` off)."""
-    jobs = list(jobs)
-    target = release_dir(releases_dir, settings.name, settings.version)
-    tmp = staging_dir(target.parent, settings.version)
-    try:
-        manifest, table = _build(tmp, Path(workdir), jobs, settings, unstable_dropped)
-        conflict = (
-            f"{target}: version {settings.version} is already published with different "
-            "content and is immutable; publish under a new tactile.version"
-        )
-        check = (lambda: _verify(tmp, target)) if verify else None
-        already = publish_or_confirm(tmp, target, check, conflict)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    content = sha256_bytes((target / layout.MANIFEST).read_bytes())
-    copy = None
-    if data_cards_dir is not None:
-        copy = data_card_copy_path(data_cards_dir, settings.name)
-        prefix = Path(os.path.relpath(target, copy.parent)).as_posix() + "/"
-        card = render_card(manifest, table, settings.license, plot_prefix=prefix)
-        write_bytes_atomic(copy, card.encode())
-    log.info(
-        "tactile release %s %s -> %s (sha256 %s)", settings.name, settings.version, target, content
+    published = publish_release(
+        release_dir(releases_dir, settings.name, settings.version),
+        lambda root: _build(root, Path(workdir), list(jobs), settings, unstable_dropped),
+        data_cards_dir,
+        verify,
+        new_version_hint="publish under a new tactile.version",
     )
     return TactileReleaseSummary(
-        target, content, manifest["counts"], copy, already, unstable_dropped
+        published.path,
+        published.content_sha256,
+        published.manifest["counts"],
+        published.data_card_copy,
+        published.already_published,
+        unstable_dropped,
     )

@@ -14,6 +14,7 @@ from pathlib import Path
 from graspdata.config import PipelineConfig, TactileStageConfig
 from graspdata.executors import Executor
 from graspdata.hands import get_hand
+from graspdata.release.publish import publication_state
 from graspdata.stage import (
     Stage,
     StageContext,
@@ -159,8 +160,7 @@ def _line(result: TactileRunSummary, seconds: float) -> StageLine:
     fresh = [o for o in trials.outcomes if not o.cache_hit]
     state = "not published"
     if release is not None:
-        state = "already published, identical" if release.already_published else "published"
-        state = f"{state}: {release.path}"
+        state = f"{publication_state(release.already_published)}: {release.path}"
     return StageLine(
         "tactile",
         seconds,

@@ -11,18 +11,11 @@ import math
 
 import numpy as np
 import pytest
-import trimesh
 from typer.testing import CliRunner
 
 from graspdata.cli.main import app
 from graspdata.config import (
     ConfigError,
-    CornellStageConfig,
-    ObjectSetConfig,
-    ObjectsStageConfig,
-    PipelineConfig,
-    PipelineSection,
-    ProcessingConfig,
     parse_config,
 )
 from graspdata.cornell.benchmarks import BENCHMARK_NAMES, build_benchmark, read_task_table
@@ -39,51 +32,10 @@ from graspdata.cornell.synth import (
     synthesize,
 )
 from graspdata.cornell.writer import CornellRecord, CornellWriter
-from graspdata.pipeline import run_pipeline
-from tests.conftest import write_mesh
+from tests.cornell.pipeline import BOX_EXTENTS_M, IMAGES, SEED, run_cornell_pipeline
 
-BOX_EXTENTS_M = (0.045, 0.12, 0.02)
-SEED = 3
-IMAGES = 10  # Width-10 needs ten
 SETTINGS = SynthSettings()
 CAMERA = SETTINGS.camera
-
-
-def _fast_processing() -> ProcessingConfig:
-    """The settings of tests/conftest.py's ``fast_processing`` (a function-scoped fixture)."""
-    return ProcessingConfig.model_validate(
-        {
-            "point_count": 256,
-            "coacd": {"preprocess_resolution": 30, "mcts_iterations": 40, "max_convex_hull": 8},
-        }
-    )
-
-
-def _pipeline(mesh_root, images=IMAGES, seed=SEED) -> PipelineConfig:
-    return PipelineConfig(
-        pipeline=PipelineSection(name="cornell-test", seed=seed, stages=["objects", "cornell"]),
-        objects=ObjectsStageConfig(
-            sets=[ObjectSetConfig(source="mesh-dir", path=mesh_root)],
-            processing=_fast_processing(),
-        ),
-        cornell=CornellStageConfig(images=images),
-    )
-
-
-@pytest.fixture(scope="module")
-def meshes(tmp_path_factory):
-    root = tmp_path_factory.mktemp("meshes")
-    write_mesh(root / "box" / "flat.stl", trimesh.creation.box(BOX_EXTENTS_M))
-    write_mesh(root / "can" / "short.stl", trimesh.creation.cylinder(0.03, 0.08, sections=32))
-    return root
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory, meshes):
-    work = tmp_path_factory.mktemp("work")
-    summary = run_pipeline(_pipeline(meshes), work, executor_kind="inline", show_progress=False)
-    assert summary.cornell is not None and not summary.cornell.synthesis.reused
-    return work
 
 
 @pytest.fixture(scope="module")
@@ -260,7 +212,7 @@ def test_all_four_benchmarks_build_with_the_expected_tasks(workdir, source):
 def test_pipeline_rerun_reuses_the_synthesized_data(workdir, meshes):
     data = cornell_data_dir(workdir)
     before = (data / MANIFEST_NAME).stat().st_mtime_ns
-    summary = run_pipeline(_pipeline(meshes), workdir, executor_kind="inline", show_progress=False)
+    summary = run_cornell_pipeline(meshes, workdir)
     assert summary.cornell.synthesis.reused
     assert (data / MANIFEST_NAME).stat().st_mtime_ns == before
     assert sorted(summary.cornell.benchmarks) == sorted(BENCHMARK_NAMES)

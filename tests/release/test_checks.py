@@ -8,7 +8,8 @@ import math
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from graspdata.checks import CHECKS, check_release
+from graspdata.checks import check_release, kind_checks
+from graspdata.release.kinds import get_kind
 from tests.release.corrupt import (
     PART,
     load_manifest,
@@ -17,6 +18,8 @@ from tests.release.corrupt import (
     rewrite_row_group,
     save_manifest,
 )
+
+CHECKS = kind_checks(get_kind("grasps"))
 
 
 def _messages(report, check):

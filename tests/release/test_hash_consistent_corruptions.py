@@ -248,7 +248,8 @@ def test_the_reader_refuses_a_null_item_with_the_same_message(release, tmp_path)
 
 
 def test_the_stream_refuses_a_null_item_it_reads(release):
-    from graspdata.stream.columns import NullItemError, grasp_arrays
+    from graspdata.release.nulls import NullItemError
+    from graspdata.stream.columns import grasp_arrays
 
     table = pq.ParquetFile(release / PART).read_row_group(0)
     angles = table.column("joint_angles").to_pylist()
@@ -259,7 +260,7 @@ def test_the_stream_refuses_a_null_item_it_reads(release):
 
 
 def test_the_stream_names_the_right_grasp_in_a_table_of_several_chunks(release):
-    from graspdata.stream.columns import NullItemError, check_null_items
+    from graspdata.release.nulls import NullItemError, check_null_items
 
     parquet = pq.ParquetFile(release / PART)
     clean, damaged = parquet.read_row_group(0), parquet.read_row_group(1)

@@ -19,10 +19,10 @@ from graspdata.config import (
     SimulateStageConfig,
 )
 from graspdata.objects.stage import build_objects
+from graspdata.release.replay import find_in_workdir, replay
 from graspdata.sampling.stage import build_candidates
 from graspdata.schemas import table_problems
-from graspdata.sim import stage as sim_stage
-from graspdata.sim.replay import find_in_workdir, replay
+from graspdata.sim import object_trials
 from graspdata.sim.stage import build_trials
 from graspdata.trial_params import read_sim_params
 from graspdata.workdir import trials_dir
@@ -107,7 +107,7 @@ def test_rerun_is_cached(workdir, monkeypatch):
     def no_trials(*args, **kwargs):
         raise AssertionError("simulated again on a cache hit")
 
-    monkeypatch.setattr(sim_stage, "run_trial", no_trials)
+    monkeypatch.setattr(object_trials, "run_trial", no_trials)
     summary = build_trials(workdir, SimulateStageConfig().sim_params(), "dlr_hit_2")
     assert all(o.cache_hit for o in summary.outcomes)
     assert (trials_dir(workdir) / "mesh_can.parquet").read_bytes() == before
@@ -122,8 +122,8 @@ def test_unknown_trial_parameter_is_a_clear_config_error():
 
 def test_a_released_grasp_replays_from_the_release_alone(workdir, tmp_path):
     from graspdata.config import parse_config
+    from graspdata.release.replay import find_grasp
     from graspdata.release.stage import run_filter_stage, run_release_stage, run_split_stage
-    from graspdata.sim.replay import find_grasp
 
     config = parse_config(
         {

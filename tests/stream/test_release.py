@@ -32,7 +32,7 @@ def _edit_manifest(root: Path, edit) -> None:
 
 
 def test_experiences_follow_the_manifest_order(release):
-    order = release.manifest["experience_order"]
+    order = release.manifest.experience_order
     experiences = release.experiences()
     assert [e.object_id for e in experiences] == order
     assert [e.index for e in experiences] == list(range(len(order)))
@@ -96,7 +96,7 @@ def test_a_grasps_file_that_is_not_a_manifest_part_is_refused(copy):
         open_release(copy)
 
 
-@pytest.mark.parametrize("version", ["1.0.0", "3.0.0"])
+@pytest.mark.parametrize("version", ["1.0.0", "4.0.0"])
 def test_another_major_format_is_refused(copy, version):
     _edit_manifest(copy, lambda m: m.update(format_version=version))
     with pytest.raises(ReleaseFormatError, match=f"format_version {version} cannot be read"):

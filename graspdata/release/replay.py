@@ -4,6 +4,10 @@ A record carries its pre-grasp, closing target and seed; the trial parameters si
 beside the records (``trial_params.json``) and the object's MuJoCo assets in its
 folder. Replaying those inputs must give the same label and the same settled
 grasp, bit for bit (compared at the float32 precision the records store).
+
+A grasp is found in a workdir or, through the one release reader
+(:class:`graspdata.release.reader.Release`), in a published release; either way the
+result is a :class:`GraspSource`, which :func:`replay` simulates.
 """
 
 from __future__ import annotations
@@ -19,9 +23,11 @@ import pyarrow.parquet as pq
 
 from graspdata.hands import get_hand
 from graspdata.hands.spec import load_hand_spec
-from graspdata.sim.stage import ObjectTrials
+from graspdata.release import layout
+from graspdata.release.reader import Release, open_release
+from graspdata.sim.object_trials import ObjectTrials
 from graspdata.trial_params import read_sim_params
-from graspdata.workdir import trials_dir
+from graspdata.workdir import objects_dir, trials_dir
 
 SETTLED_COLUMNS = ("wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
 
@@ -71,36 +77,23 @@ def find_in_workdir(workdir: Path, grasp_id: str) -> GraspSource:
     rows = table.filter(pc.equal(table.column("grasp_id"), grasp_id)).to_pylist()
     if not rows:
         raise KeyError(f"{path}: no grasp {grasp_id!r}")
-    return GraspSource(rows[0], Path(workdir) / "objects" / object_id, trials_dir(workdir))
+    return GraspSource(rows[0], objects_dir(workdir) / object_id, trials_dir(workdir))
 
 
-def find_in_release(release: Path, grasp_id: str) -> GraspSource:
+def find_in_release(release: Path | Release, grasp_id: str) -> GraspSource:
     """Locate a grasp in a published release (its own meshes, hand and trial parameters)."""
-    from graspdata.release import layout
-
-    release = Path(release)
-    object_id = object_id_of(grasp_id)
-    objects = pq.read_table(release / layout.OBJECTS_TABLE)
-    rows = objects.filter(pc.equal(objects.column("object_id"), object_id)).to_pylist()
-    if not rows or rows[0].get("grasps_file") is None:
-        raise KeyError(f"{release}: object {object_id!r} has no released grasps")
-    part = pq.ParquetFile(release / rows[0]["grasps_file"])
-    grasps = part.read_row_groups(layout.object_row_groups(rows[0]))
-    match = grasps.filter(pc.equal(grasps.column("grasp_id"), grasp_id)).to_pylist()
-    if not match:
-        raise KeyError(f"{release}: no grasp {grasp_id!r}")
+    opened = release if isinstance(release, Release) else open_release(release)
+    record = opened.find_grasp(grasp_id)
     return GraspSource(
-        match[0],
-        release / layout.MESHES_DIR / object_id,
-        release,
-        hand_dir=release / layout.HAND_DIR,
+        record,
+        opened.object_dir(object_id_of(grasp_id)),
+        opened.trial_params_path.parent,
+        hand_dir=opened.hand_dir,
     )
 
 
 def find_grasp(path: Path, grasp_id: str) -> GraspSource:
     """A grasp in a release (a folder with ``manifest.json``) or in a workdir."""
-    from graspdata.release import layout
-
     if (Path(path) / layout.MANIFEST).is_file():
         return find_in_release(path, grasp_id)
     return find_in_workdir(path, grasp_id)

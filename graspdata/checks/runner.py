@@ -1,0 +1,75 @@
+"""``graspdata check RELEASE``: one runner for every release kind.
+
+The runner reads ``manifest.json``, finds the release's kind
+(:mod:`graspdata.release.kinds`) and runs, in this order: the kind's manifest rules,
+safe paths, every listed file present with its size and sha256, nothing unlisted, then
+the kind's content checks. When something a check needs is broken (no manifest, an
+unreadable table) the check is marked skipped with the reason instead of crashing, and
+the broken input is itself reported.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from graspdata.checks.files import check_listed_files, check_paths
+from graspdata.checks.report import CheckReport
+from graspdata.release.kinds import KIND_MODULES, ReleaseKind, get_kind, kind_name
+from graspdata.release.layout import MANIFEST
+
+INTEGRITY_CHECKS: tuple[tuple[str, str], ...] = (
+    ("manifest-schema", "manifest.json obeys schemas/{schema}.schema.json"),
+    ("manifest-paths", "manifest paths are relative and stay inside the release"),
+    ("files-present", "every file the manifest lists exists"),
+    ("file-hashes", "file sizes and sha256 equal the manifest"),
+    ("unlisted-files", "every file of the release is listed in the manifest"),
+)
+
+
+def kind_checks(kind: ReleaseKind) -> tuple[tuple[str, str], ...]:
+    """Every check a release of ``kind`` gets, in report order."""
+    integrity = tuple((n, d.format(schema=kind.schema)) for n, d in INTEGRITY_CHECKS)
+    return integrity + kind.content_checks
+
+
+def _read(root: Path) -> tuple[Any, str | None]:
+    """The parsed manifest, or None and why."""
+    try:
+        return json.loads((root / MANIFEST).read_text()), None
+    except FileNotFoundError:
+        return None, "missing"
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        return None, f"not valid JSON ({error})"
+
+
+def check_release(path: Path) -> CheckReport:
+    """Run every check of its kind on the release folder ``path``."""
+    root = Path(path)
+    manifest, unreadable = _read(root) if root.is_dir() else (None, None)
+    name = kind_name(manifest)
+    kind = get_kind(name if name in KIND_MODULES else "grasps")
+    report = CheckReport(root, kind_checks(kind))
+    if not root.is_dir():
+        report.add("files-present", str(root), "not a release folder")
+        return report
+    if unreadable is None and not isinstance(manifest, dict):
+        unreadable = "not a JSON object"
+    elif unreadable is None and name not in KIND_MODULES:
+        known = ", ".join(KIND_MODULES)
+        unreadable = f"names no known release kind (kind {name!r}; known: {known})"
+    if unreadable is not None:
+        report.add("manifest-schema", MANIFEST, unreadable)
+        for check, _ in report.checks[1:]:
+            report.skip(check, "manifest.json is missing, not a JSON object or of no known kind")
+        return report
+    for problem in kind.manifest_problems(manifest):
+        report.add("manifest-schema", MANIFEST, problem)
+    safe: set[str] = set()
+    with report.guard("manifest-paths", MANIFEST):
+        safe = check_paths(root, manifest, report)
+    with report.guard("file-hashes", MANIFEST):
+        check_listed_files(root, manifest, safe, report)
+    kind.check_content(root, manifest, report)
+    return report

@@ -1,0 +1,150 @@
+"""The pipeline's Cornell stage publishes a checked release; careless edits are named."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from graspdata.checks import check_release, kind_checks
+from graspdata.cornell.reader import open_cornell
+from graspdata.cornell.stage import cornell_benchmarks_dir, cornell_data_dir
+from graspdata.cornell.stream import benchmark_experiences
+from graspdata.release.kinds import get_kind
+from tests.release.corrupt import load_manifest, save_manifest
+
+BENCHMARK = "width5"
+
+
+def _release(workdir: Path) -> Path:
+    return workdir / "releases" / "cornell-test-cornell" / "1.0.0"
+
+
+@pytest.fixture
+def release_copy(workdir, tmp_path):
+    return Path(shutil.copytree(_release(workdir), tmp_path / "release"))
+
+
+def test_the_stage_publishes_a_release_that_passes_every_check(workdir):
+    root = _release(workdir)
+    report = check_release(root)
+    assert report.ok, "\n".join(report.lines())
+    names = [name for name, _ in kind_checks(get_kind("cornell-benchmarks"))]
+    assert [c["name"] for c in report.to_json()["checks"]] == names
+    assert {c["status"] for c in report.to_json()["checks"]} == {"passed"}
+    manifest = load_manifest(root)
+    assert (manifest["kind"], manifest["format_version"]) == ("cornell-benchmarks", "1.0.0")
+    for name in manifest["benchmarks"]:
+        for file in ("tasks.parquet", "manifest.json"):
+            published = (root / "benchmarks" / name / file).read_bytes()
+            assert published == (cornell_benchmarks_dir(workdir) / name / file).read_bytes()
+    info = json.loads((root / "benchmarks" / BENCHMARK / "manifest.json").read_text())
+    assert info["source"]["root"] == "cornell/data"  # not this machine's absolute path
+
+
+def test_a_published_benchmark_streams_as_experiences(workdir):
+    source = open_cornell(cornell_data_dir(workdir), round_to_pixels=False)
+    tasks = benchmark_experiences(source, _release(workdir) / "benchmarks" / BENCHMARK)
+    assert [t.index for t in tasks] == list(range(5))
+    assert sum(len(t.train) + len(t.val) for t in tasks) == 10
+
+
+def _edit_table(edit: Callable[[list[dict]], list[dict]]) -> Callable[[Path], None]:
+    def corrupt(root: Path) -> None:
+        path = root / "benchmarks" / BENCHMARK / "tasks.parquet"
+        table = pq.read_table(path)
+        pq.write_table(pa.Table.from_pylist(edit(table.to_pylist()), schema=table.schema), path)
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _edit_json(relpath: str, edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    def corrupt(root: Path) -> None:
+        path = root / relpath
+        value = json.loads(path.read_text())
+        edit(value)
+        path.write_text(json.dumps(value, indent=2, sort_keys=True) + "\n")
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _val_to_train(rows: list[dict]) -> list[dict]:
+    first = next(r for r in rows if r["split"] == "val")
+    return [{**r, "split": "train"} if r is first else r for r in rows]
+
+
+def _train_to_val(rows: list[dict]) -> list[dict]:
+    first = next(r for r in rows if r["split"] == "train")
+    return [{**r, "split": "val"} if r is first else r for r in rows]
+
+
+def _duplicate_row(rows: list[dict]) -> list[dict]:
+    other = next(r for r in rows if r["task_index"] != rows[0]["task_index"])
+    return [*rows, {**rows[0], "task": other["task"], "task_index": other["task_index"]}]
+
+
+def _wrong_task_name(rows: list[dict]) -> list[dict]:
+    return [{**rows[0], "task": "no-such-task"}, *rows[1:]]
+
+
+def _bump_task(info: dict) -> None:
+    info["tasks"][0]["n_train"] += 1
+
+
+def _swap_order(manifest: dict) -> None:
+    order = manifest["benchmarks"][BENCHMARK]["task_order"]
+    order[0], order[1] = order[1], order[0]
+
+
+def _bump_summary(manifest: dict) -> None:
+    manifest["benchmarks"][BENCHMARK]["val"] += 1
+
+
+def _drop_benchmark(root: Path) -> None:
+    shutil.rmtree(root / "benchmarks" / BENCHMARK)
+    save_manifest(root, load_manifest(root))
+
+
+def _stray_folder(root: Path) -> None:
+    shutil.copytree(root / "benchmarks" / BENCHMARK, root / "benchmarks" / "width7")
+    save_manifest(root, load_manifest(root))
+
+
+BENCHMARK_FILE = f"benchmarks/{BENCHMARK}/manifest.json"
+TABLE_FILE = f"benchmarks/{BENCHMARK}/tasks.parquet"
+T, B, M = TABLE_FILE, BENCHMARK_FILE, "manifest.json"
+CORRUPTIONS = {
+    # name: (edit, check that must fail, text its message must hold, file it names)
+    "val image moved to train": (_edit_table(_val_to_train), "task-splits", "validation", T),
+    "train image moved to val": (_edit_table(_train_to_val), "task-splits", "the rule's", T),
+    "image in two tasks": (_edit_table(_duplicate_row), "image-unique", "appears 2", T),
+    "task named wrongly": (_edit_table(_wrong_task_name), "task-tables", "no-such-task", T),
+    "task count": (_edit_json(B, _bump_task), "task-counts", "images/train/val", B),
+    "task order": (_edit_json(M, _swap_order), "benchmark-files", "task_order", B),
+    "release summary": (_edit_json(M, _bump_summary), "task-counts", f"benchmarks.{BENCHMARK}", M),
+    "benchmark folder removed": (_drop_benchmark, "benchmark-files", "missing", T),
+    "folder of no benchmark": (
+        _stray_folder,
+        "benchmark-files",
+        "not a benchmark",
+        "benchmarks/width7",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CORRUPTIONS))
+def test_a_rehashed_corruption_is_named(release_copy, name):
+    corrupt, check, text, file = CORRUPTIONS[name]
+    corrupt(release_copy)
+    report = check_release(release_copy)
+    assert report.status("file-hashes") == "passed"  # re-hashed: only the content is wrong
+    problems = report.problems_of(check)
+    assert problems, "\n".join(report.lines())
+    assert any(text in p.message and p.file == file for p in problems), [str(p) for p in problems]
