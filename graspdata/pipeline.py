@@ -28,8 +28,7 @@ from graspdata.runs.lock import workdir_lock
 from graspdata.runs.log import ObservedExecutor, RunLog
 from graspdata.runs.signals import signal_of
 from graspdata.runs.summary import PipelineSummary, stage_line
-from graspdata.stage import StageContext
-from graspdata.stages import get_stage
+from graspdata.stage import StageContext, get_stage
 from graspdata.workdir import RESOLVED_CONFIG
 
 __all__ = ["PipelineSummary", "releases_folder", "run_pipeline"]

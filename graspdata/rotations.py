@@ -113,3 +113,49 @@ def axis_angle_matrix(axis: ArrayLike, angle_rad: float) -> np.ndarray:
 def frame_quat(x_axis: ArrayLike, y_axis: ArrayLike, z_axis: ArrayLike) -> np.ndarray:
     """The quaternion of the frame whose columns are the given orthonormal axes."""
     return matrix_to_quat(np.column_stack([x_axis, y_axis, z_axis]))
+
+
+# --- scipy's arithmetic ----------------------------------------------------------------
+# The Cornell scenes and the tactile slip measure were built with scipy's rotation
+# arithmetic, and their published bytes depend on its rounding and on its random draw;
+# they compute here, through these functions, so that no other module handles rotations.
+
+
+def random_quaternion(rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random rotation (w-x-y-z), drawn from ``rng`` as scipy draws it."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.random(random_state=rng).as_quat(scalar_first=True)
+
+
+def yaw_quaternion(yaw_rad: float, quat_wxyz: ArrayLike) -> np.ndarray:
+    """The rotation ``quat_wxyz`` followed by a turn of ``yaw_rad`` about world z."""
+    from scipy.spatial.transform import Rotation
+
+    turned = Rotation.from_euler("z", yaw_rad) * Rotation.from_quat(quat_wxyz, scalar_first=True)
+    return turned.as_quat(scalar_first=True)
+
+
+def pose_matrix(quat_wxyz: ArrayLike) -> np.ndarray:
+    """The 3x3 rotation matrix of a unit quaternion, with scipy's arithmetic."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(quat_wxyz, scalar_first=True).as_matrix()
+
+
+def motion_in_frame(
+    frame_wxyz: np.ndarray, body_wxyz: np.ndarray, offset_m: np.ndarray, reference: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample: how far (m) and by what angle (rad) a body moved in a moving frame.
+
+    ``offset_m`` is the body's position minus the frame's, in the world; the pose of the
+    body in the frame at each sample is compared with the one at sample ``reference``.
+    """
+    from scipy.spatial.transform import Rotation
+
+    frame = Rotation.from_quat(frame_wxyz, scalar_first=True)
+    body = Rotation.from_quat(body_wxyz, scalar_first=True)
+    position = frame.inv().apply(offset_m)
+    rotation = frame.inv() * body
+    distance = np.linalg.norm(position - position[reference], axis=1)
+    return distance, (rotation[reference].inv() * rotation).magnitude()

@@ -11,10 +11,13 @@ This module imports no stage and nothing heavy: every floor may use it.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from graspdata import stages
 
 if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
@@ -130,3 +133,14 @@ def parquet_rows(path: Path) -> int:
     import pyarrow.parquet as pq
 
     return pq.ParquetFile(path).metadata.num_rows
+
+
+def get_stage(name: str) -> Stage:
+    """The ``Stage`` called ``name`` from the registry (imports its module only now)."""
+    for entry in stages.REGISTRY:  # read at call time: a test may add a line
+        if entry.name == name:
+            stage = getattr(importlib.import_module(entry.module), entry.attribute)
+            assert stage.name == name, f"{entry.module}.{entry.attribute} is {stage.name!r}"
+            return stage
+    known = ", ".join(entry.name for entry in stages.REGISTRY)
+    raise KeyError(f"unknown stage {name!r}; stages: {known}")

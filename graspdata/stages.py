@@ -4,17 +4,13 @@ A line names the stage, the stages whose workdir output it reads, and the module
 ``Stage`` object runs it. Everything that lists stages is derived from here: the
 config's ``StageName`` and order check, ``graspdata run``, the single-stage commands,
 ``graspdata status`` and the end-of-run table. Adding a stage is one module plus one
-line. Stage modules are imported only when a stage is used (most import MuJoCo).
+line. This module imports nothing: ``graspdata.stage.get_stage`` imports a stage's module
+only when the stage is used (most import MuJoCo).
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from graspdata.stage import Stage
 
 
 @dataclass(frozen=True)
@@ -25,12 +21,6 @@ class StageEntry:
     reads: tuple[str, ...]
     module: str
     attribute: str = "STAGE"
-
-    def load(self) -> Stage:
-        """The ``Stage`` object (imports its module)."""
-        stage = getattr(importlib.import_module(self.module), self.attribute)
-        assert stage.name == self.name, f"{self.module}.{self.attribute} is {stage.name!r}"
-        return stage
 
 
 REGISTRY: tuple[StageEntry, ...] = (
@@ -51,14 +41,6 @@ STAGE_NAMES: tuple[str, ...] = tuple(entry.name for entry in REGISTRY)
 # listed stage it reads; one that is not listed is taken from the workdir as it is (a
 # release-only pipeline over a simulated workdir).
 STAGE_READS: dict[str, tuple[str, ...]] = {entry.name: entry.reads for entry in REGISTRY}
-
-
-def get_stage(name: str) -> Stage:
-    """The ``Stage`` called ``name``; KeyError for an unknown name."""
-    for entry in REGISTRY:
-        if entry.name == name:
-            return entry.load()
-    raise KeyError(f"unknown stage {name!r}; stages: {', '.join(STAGE_NAMES)}")
 
 
 def stage_order_problem(stages: list[str]) -> str | None:

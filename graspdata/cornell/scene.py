@@ -30,11 +30,11 @@ from types import TracebackType
 import mujoco
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
 
 from graspdata.cornell.camera import Camera
 from graspdata.objects.mjcf import OBJECT_BODY, VISUAL_MESH, load_object_spec
 from graspdata.rendering import offscreen_renderer
+from graspdata.rotations import pose_matrix, random_quaternion, yaw_quaternion
 
 TABLE_GROUP = 0
 VISUAL_GROUP = 2
@@ -105,8 +105,7 @@ class RestingPose:
     def transform(self) -> np.ndarray:
         """4x4 homogeneous transform object frame -> world."""
         matrix = np.eye(4)
-        w, x, y, z = self.quaternion_wxyz
-        matrix[:3, :3] = Rotation.from_quat([x, y, z, w]).as_matrix()
+        matrix[:3, :3] = pose_matrix(self.quaternion_wxyz)
         matrix[:3, 3] = self.position_m
         return matrix
 
@@ -243,12 +242,10 @@ class TableScene:
 
     def rest(self, rng: np.random.Generator) -> RestingPose:
         """Drop the object in a seeded orientation, let it settle, then yaw and place it."""
-        pose = self._drop(Rotation.random(random_state=rng))
-        yaw = Rotation.from_euler("z", float(rng.uniform(0.0, 2 * np.pi)))
-        w, x, y, z = pose.quaternion_wxyz
-        turned = yaw * Rotation.from_quat([x, y, z, w])
+        pose = self._drop(random_quaternion(rng))
+        yaw_rad = float(rng.uniform(0.0, 2 * np.pi))
+        qw, qx, qy, qz = yaw_quaternion(yaw_rad, pose.quaternion_wxyz)
         offset = rng.uniform(-MAX_PLACEMENT_OFFSET_M, MAX_PLACEMENT_OFFSET_M, 2)
-        qx, qy, qz, qw = turned.as_quat()
         placed = RestingPose(
             position_m=(float(offset[0]), float(offset[1]), pose.position_m[2]),
             quaternion_wxyz=(float(qw), float(qx), float(qy), float(qz)),
@@ -258,9 +255,9 @@ class TableScene:
         self.set_pose(placed)
         return placed
 
-    def _drop(self, orientation: Rotation) -> RestingPose:
+    def _drop(self, orientation_wxyz: np.ndarray) -> RestingPose:
         mujoco.mj_resetData(self.model, self.data)
-        x, y, z, w = orientation.as_quat()
+        w, x, y, z = orientation_wxyz
         start = self._qpos
         self.data.qpos[start : start + 3] = [0.0, 0.0, self._bounding_radius_m + DROP_CLEARANCE_M]
         self.data.qpos[start + 3 : start + 7] = [w, x, y, z]

@@ -18,8 +18,7 @@ from typing import Any
 
 from graspdata.config import PipelineConfig, parse_config
 from graspdata.runs.log import read_events, run_logs
-from graspdata.stage import LastRun, StageStatus, StatusContext
-from graspdata.stages import get_stage
+from graspdata.stage import LastRun, StageStatus, StatusContext, get_stage
 from graspdata.workdir import RESOLVED_CONFIG
 
 __all__ = ["LastRun", "StageStatus", "last_run", "status_json", "workdir_status"]

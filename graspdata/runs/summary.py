@@ -12,8 +12,8 @@ from typing import Any
 
 from rich.table import Table
 
-from graspdata.stage import StageLine
-from graspdata.stages import STAGE_NAMES, get_stage
+from graspdata.stage import StageLine, get_stage
+from graspdata.stages import STAGE_NAMES
 
 __all__ = ["PipelineSummary", "StageLine", "stage_line", "summary_tables"]
 

@@ -30,12 +30,12 @@ from graspdata.atomic import atomic_path, sha256_json
 from graspdata.executors import Executor, TaskResult, describe_exception
 from graspdata.hands import get_hand
 from graspdata.schemas import arrow_schema
+from graspdata.sim.object_trials import SCHEMA_NAME, ObjectTrials, SimulateJob, trial_row
 from graspdata.tasks import run_tasks
 from graspdata.workdir import CACHE_KEY_METADATA, read_cache_key
 
 if TYPE_CHECKING:
     from graspdata.hands import HandSpec
-    from graspdata.sim.stage import ObjectTrials, SimulateJob
 
 # Candidates per task, by default an eighth of the object's (so two workers share even a
 # single object), at least 10 and at most 100: up to 1.4-5 s of physics per task at the
@@ -123,8 +123,6 @@ def _object_trials(chunk: SimulateChunk, hand: HandSpec) -> ObjectTrials:
     """The object's scene and penetration target, reused by consecutive chunks of the same
     object in this worker process: the trial resets its ``MjData``, so reuse changes no
     result, and small chunks then cost no repeated setup (~0.1 s per object)."""
-    from graspdata.sim.stage import ObjectTrials
-
     global _cached_trials
     key = (str(chunk.job.object_dir), chunk.object_key)
     if _cached_trials is None or _cached_trials[0] != key:
@@ -134,8 +132,6 @@ def _object_trials(chunk: SimulateChunk, hand: HandSpec) -> ObjectTrials:
 
 def simulate_chunk(chunk: SimulateChunk) -> ChunkOutcome:
     """Run one chunk's trials unless its file exists with the same key (a resumed run)."""
-    from graspdata.sim.stage import SCHEMA_NAME, trial_row
-
     begin, begin_cpu = time.perf_counter(), time.process_time()
     key = chunk_key(chunk.object_key, chunk.start, chunk.stop)
     target = chunk.path
@@ -179,8 +175,6 @@ def simulate_chunk(chunk: SimulateChunk) -> ChunkOutcome:
 
 def merge_chunks(job: SimulateJob, object_key: str, ranges: list[tuple[int, int]]) -> Path:
     """Concatenate an object's chunks into ``trials/<object_id>.parquet``; drop the chunks."""
-    from graspdata.sim.stage import SCHEMA_NAME
-
     schema = arrow_schema(SCHEMA_NAME)
     parts = []
     for start, stop in ranges:

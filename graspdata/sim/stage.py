@@ -20,12 +20,11 @@ from typing import Any
 import mujoco
 import numpy as np
 import pyarrow.parquet as pq
-import trimesh
 
 from graspdata.atomic import sha256_json, write_json_atomic
 from graspdata.executors import Executor
 from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
-from graspdata.objects.mjcf import VISUAL_MESH, load_object_spec
+from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.table import read_records
 from graspdata.sim.chunks import (
     chunk_key,
@@ -34,9 +33,7 @@ from graspdata.sim.chunks import (
     remove_empty_chunks_dir,
     run_chunked,
 )
-from graspdata.sim.penetration import PenetrationTarget, grasp_penetration
-from graspdata.sim.scene import Scene, build_scene
-from graspdata.sim.trial import Phase, TrialInput, TrialResult, run_trial
+from graspdata.sim.object_trials import SimulateJob, trial_input
 from graspdata.stage import (
     Stage,
     StageContext,
@@ -54,7 +51,6 @@ log = logging.getLogger(__name__)
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
 SIM_STAGE_VERSION = 1
-SCHEMA_NAME = "trials"
 
 
 def write_trial_params(workdir: Path, params: SimParams) -> Path:
@@ -62,19 +58,6 @@ def write_trial_params(workdir: Path, params: SimParams) -> Path:
     target = trials_dir(workdir) / TRIAL_PARAMS_FILE
     write_json_atomic(target, trial_params_payload(params))
     return target
-
-
-@dataclass(frozen=True)
-class SimulateJob:
-    """Everything a worker needs to simulate one object's candidates (picklable)."""
-
-    object_id: str
-    object_dir: Path
-    candidates_path: Path
-    hand_name: str
-    params: SimParams
-    penetration: bool
-    out_dir: Path
 
 
 @dataclass(frozen=True)
@@ -108,75 +91,6 @@ class SimulateStageSummary:
         return sum(o.n_success for o in self.outcomes)
 
 
-def trial_input(row: dict[str, Any]) -> TrialInput:
-    """The physics input of a candidate row (float32 values, exactly as stored)."""
-    return TrialInput(
-        wrist_pos_m=tuple(row["pregrasp_wrist_translation"]),
-        wrist_quat_wxyz=tuple(row["pregrasp_wrist_quaternion_wxyz"]),
-        pregrasp_theta_rad=tuple(row["pregrasp_joint_angles"]),
-        target_theta_rad=tuple(row["target_joint_angles"]),
-        seed=int(row["seed"]),
-    )
-
-
-def _float32_list(values: tuple[float, ...] | None) -> list[float] | None:
-    return None if values is None else np.asarray(values, dtype=np.float32).tolist()
-
-
-def _phase_value(values: dict[str, float], phase: Phase) -> float | None:
-    value = values.get(phase)
-    return None if value is None else float(value)
-
-
-def trial_row(
-    candidate: dict[str, Any],
-    result: TrialResult,
-    hand: HandSpec,
-    params_sha256: str,
-    penetration: tuple[float, float] | None,
-) -> dict[str, Any]:
-    """One row of the trials table from a candidate row and its trial result."""
-    settled = result.settled_wrist_pos_m is not None
-    contacts = result.contacts_per_part
-    return {
-        **{name: candidate[name] for name in _CANDIDATE_COLUMNS},
-        "wrist_translation": _float32_list(result.settled_wrist_pos_m),
-        "wrist_quaternion_wxyz": _float32_list(result.settled_wrist_quat_wxyz),
-        "joint_angles": _float32_list(result.settled_theta_rad),
-        "success": bool(result.success),
-        "failure_reason": None if result.failure_reason is None else str(result.failure_reason),
-        "penetration_depth_m": None if penetration is None else penetration[0],
-        "penetration_volume_m3": None if penetration is None else penetration[1],
-        **{
-            f"object_drift_{phase}_{unit}": _phase_value(values, Phase(phase))
-            for phase in ("close", "gravity", "shake")
-            for unit, values in (("m", result.drift_m), ("rad", result.drift_rad))
-        },
-        "contacts_per_finger": [int(contacts.get(f, 0)) for f in hand.finger_names]
-        if settled and contacts
-        else None,
-        "n_contacts": int(sum(contacts.values())) if settled and contacts else None,
-        "sim_steps": int(result.steps),
-        "params_sha256": params_sha256,
-        "mujoco_version": mujoco.__version__,
-        "hand_name": hand.name,
-        "hand_version": hand.version,
-    }
-
-
-_CANDIDATE_COLUMNS = (
-    "grasp_id",
-    "object_id",
-    "candidate_index",
-    "seed",
-    "grasp_type",
-    "pregrasp_wrist_translation",
-    "pregrasp_wrist_quaternion_wxyz",
-    "pregrasp_joint_angles",
-    "target_joint_angles",
-)
-
-
 def simulate_cache_key(job: SimulateJob, hand: HandSpec) -> str:
     """Hash of everything that determines an object's trial rows."""
     return sha256_json(
@@ -189,44 +103,6 @@ def simulate_cache_key(job: SimulateJob, hand: HandSpec) -> str:
             "penetration": job.penetration,
         }
     )
-
-
-class ObjectTrials:
-    """One object's scene, reusable ``MjData`` and penetration target, for many trials."""
-
-    def __init__(self, hand: HandSpec, object_dir: Path, params: SimParams) -> None:
-        self.hand = hand
-        self.params = params
-        self.scene: Scene = build_scene(hand, load_object_spec(object_dir), params)
-        self.data = mujoco.MjData(self.scene.model)
-        self._scratch = mujoco.MjData(self.scene.model)
-        self._object_dir = Path(object_dir)
-        self._target: PenetrationTarget | None = None
-
-    @property
-    def target(self) -> PenetrationTarget:
-        if self._target is None:
-            mesh = trimesh.load(self._object_dir / VISUAL_MESH, force="mesh")
-            self._target = PenetrationTarget.from_mesh(mesh)
-        return self._target
-
-    def run(self, candidate: dict[str, Any]) -> TrialResult:
-        """Simulate one candidate row."""
-        return run_trial(self.scene, trial_input(candidate), self.data)
-
-    def penetration(self, result: TrialResult) -> tuple[float, float] | None:
-        """(depth m, volume m3) of the settled grasp; None when there is none."""
-        if result.settled_wrist_pos_m is None:
-            return None
-        measured = grasp_penetration(
-            self.scene,
-            self.target,
-            result.settled_wrist_pos_m,
-            result.settled_wrist_quat_wxyz,
-            result.settled_theta_rad,
-            self._scratch,
-        )
-        return float(measured.depth_m), float(measured.volume_m3)
 
 
 def cached_outcome(job: SimulateJob, key: str) -> SimulateOutcome | None:

@@ -25,8 +25,8 @@ from enum import StrEnum
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from graspdata.rotations import motion_in_frame
 from graspdata.sim.trial import simulation_unstable
 from graspdata.tactile.cameras import Cameras
 from graspdata.tactile.planning import (
@@ -405,10 +405,6 @@ class _Recording:
         valid = np.isfinite(self.hand_quat).all(axis=1)
         quat_hand = np.where(valid[:, None], self.hand_quat, [1.0, 0.0, 0.0, 0.0])
         quat_object = np.where(valid[:, None], self.object_quat, [1.0, 0.0, 0.0, 0.0])
-        hand = Rotation.from_quat(quat_hand, scalar_first=True)
-        obj = Rotation.from_quat(quat_object, scalar_first=True)
-        pos = hand.inv().apply(np.nan_to_num(self.object_pos - self.hand_pos))
-        rot = hand.inv() * obj
-        distance = np.linalg.norm(pos - pos[reference], axis=1)
-        angle = (rot[reference].inv() * rot).magnitude()
+        offset = np.nan_to_num(self.object_pos - self.hand_pos)
+        distance, angle = motion_in_frame(quat_hand, quat_object, offset, reference)
         return np.where(valid, distance, np.nan), np.where(valid, angle, np.nan)

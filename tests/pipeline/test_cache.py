@@ -12,7 +12,7 @@ from graspdata.pipeline import run_pipeline
 from graspdata.release.inputs import table_key
 from graspdata.release.stage import SPLITS_TABLE
 from graspdata.runs.lock import WorkdirBusyError, workdir_lock
-from graspdata.sim import stage as sim_stage
+from graspdata.sim import object_trials
 from graspdata.workdir import dataset_dir
 from tests.pipeline.tiny import tiny_config
 
@@ -30,7 +30,7 @@ def work(finished_run, tmp_path):
 
 
 def test_unchanged_config_does_no_work(work, tiny_meshes, monkeypatch):
-    monkeypatch.setattr(sim_stage, "run_trial", lambda *a: pytest.fail("simulated again"))
+    monkeypatch.setattr(object_trials, "run_trial", lambda *a: pytest.fail("simulated again"))
     split_before = (dataset_dir(work) / SPLITS_TABLE).stat().st_mtime_ns
     summary = _rerun(work, tiny_config(tiny_meshes))
     assert summary.objects.cache_hits == 3

@@ -9,7 +9,7 @@ import pytest
 
 from graspdata.config import SimulateStageConfig
 from graspdata.executors import InlineExecutor, LocalProcessExecutor
-from graspdata.sim import chunks
+from graspdata.sim import chunks, object_trials
 from graspdata.sim import stage as sim_stage
 from graspdata.sim.stage import build_trials
 from graspdata.workdir import trials_dir
@@ -51,9 +51,9 @@ def test_finished_chunks_of_an_interrupted_object_are_reused(sampled_copy, monke
     stale = chunks.chunk_path(job.out_dir, "mesh_can", 5, 10)
     shutil.copyfile(chunks.chunk_path(job.out_dir, "mesh_can", 0, 5), stale)  # wrong key
     calls = []
-    original = sim_stage.ObjectTrials.run
+    original = object_trials.ObjectTrials.run
     monkeypatch.setattr(
-        sim_stage.ObjectTrials, "run", lambda self, c: calls.append(1) or original(self, c)
+        object_trials.ObjectTrials, "run", lambda self, c: calls.append(1) or original(self, c)
     )
     resumed = build_trials(sampled_copy, PARAMS, "dlr_hit_2", chunk_size=5)
     assert len(calls) == 12 - 5  # chunk 0-5 reused; 5-10 (stale) and 10-12 simulated
@@ -63,7 +63,7 @@ def test_finished_chunks_of_an_interrupted_object_are_reused(sampled_copy, monke
 
 
 def _job(work, object_id):
-    return sim_stage.SimulateJob(
+    return object_trials.SimulateJob(
         object_id,
         work / "objects" / object_id,
         work / "candidates" / f"{object_id}.parquet",

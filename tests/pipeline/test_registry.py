@@ -13,15 +13,15 @@ from graspdata.cli.main import app
 from graspdata.config import StageName
 from graspdata.runs.lock import workdir_lock
 from graspdata.runs.log import read_events, run_logs
-from graspdata.stage import Stage
-from graspdata.stages import REGISTRY, STAGE_NAMES, get_stage
+from graspdata.stage import Stage, get_stage
+from graspdata.stages import REGISTRY, STAGE_NAMES
 
 runner = CliRunner()
 
 
 def test_every_registry_line_loads_its_stage():
     for entry in REGISTRY:
-        stage = entry.load()
+        stage = get_stage(entry.name)
         assert isinstance(stage, Stage) and stage.name == entry.name
     assert get_args(StageName) == STAGE_NAMES  # the config's stage names come from here
 
