@@ -364,7 +364,10 @@ def load_shape_map(override: Path | None = None) -> ShapeMap:
     ``replace = true``)."""
     shipped = shipped_shape_map_path()
     mapping, _ = read_shape_map_file(shipped)
-    sources = [{"path": str(shipped), "sha256": sha256_file(shipped), "role": "shipped"}]
+    # the shipped map is named by its place in the package, not this install's path, so
+    # the same benchmark gives the same manifest bytes wherever graspdata is installed
+    named = "graspdata/cornell/shape_map.toml"
+    sources = [{"path": named, "sha256": sha256_file(shipped), "role": "shipped"}]
     if override is not None:
         user, replace = read_shape_map_file(override)
         mapping = user if replace else {**mapping, **user}

@@ -11,6 +11,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+import graspdata
 from graspdata.checks import check_release, kind_checks
 from graspdata.cornell.reader import open_cornell
 from graspdata.cornell.stage import cornell_benchmarks_dir, cornell_data_dir
@@ -45,6 +46,14 @@ def test_the_stage_publishes_a_release_that_passes_every_check(workdir):
             assert published == (cornell_benchmarks_dir(workdir) / name / file).read_bytes()
     info = json.loads((root / "benchmarks" / BENCHMARK / "manifest.json").read_text())
     assert info["source"]["root"] == "cornell/data"  # not this machine's absolute path
+
+
+def test_the_release_names_no_path_of_this_machine(workdir):
+    """Same data, same bytes: neither the workdir nor the install location is recorded."""
+    package = str(Path(graspdata.__file__).parent)
+    for path in _release(workdir).rglob("*.json"):
+        text = path.read_text()
+        assert str(workdir) not in text and package not in text, path
 
 
 def test_a_published_benchmark_streams_as_experiences(workdir):
