@@ -15,6 +15,16 @@ experiences one after another with
 After each experience the test loss on every experience learnt so far fills a row of
 the loss matrix; the script prints L_i per experience, mAL and F (seed 000's Eq. 7-8,
 ``graspdata.metrics``) per strategy, and with ``--json`` one JSON line of them.
+
+With ``--evaluate N`` the loop is closed as seed 000 closes it (§V-C): each trained
+strategy's CVAE samples N grasps per object from the object's complete cloud, and
+``graspdata.evaluate`` runs them through the MuJoCo protocol. *Seen* objects are the
+K experiences trained on (Table IV), *unseen* the release's other objects, or those of
+``--unseen SOURCE`` (a workdir or release, e.g. of ``pipelines/egad-eval.toml``; Table V).
+At quickstart size, in minutes::
+
+    python examples/train_stream.py releases/quickstart/1.0.0 --experiences 6 --steps 60 \
+        --evaluate 20 --evaluate-out eval/
 """
 
 from __future__ import annotations
@@ -30,6 +40,7 @@ import numpy as np
 import torch
 from torch import nn
 
+import graspdata
 from graspdata import metrics
 from graspdata.stream import ExperienceStream, Release, open_release
 from graspdata.transforms import Augmentation, ReservoirBuffer
@@ -182,7 +193,62 @@ def train(release: Release, settings: Settings, strategy: str) -> dict[str, Any]
             losses[i, j] = test_loss(model, release, j, settings.seed + j)
     sizes = [release.experiences()[j].num_grasps("test") for j in range(k)]
     summary = metrics.loss_summary(losses, test_sizes=sizes)
-    return {"strategy": strategy, "loss_matrix": losses.tolist(), **summary}
+    return {"strategy": strategy, "loss_matrix": losses.tolist(), **summary, "model": model}
+
+
+def sample_grasps(model: GraspCVAE, points: np.ndarray, n: int, seed: int) -> np.ndarray:
+    """``n`` grasps (t, q, θ) decoded from the prior for one object's cloud ``(N, 3)``."""
+    generator = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        feature = model.encoder(torch.tensor(np.array(points), dtype=torch.float32)[None])
+        z = torch.randn(n, LATENT, generator=generator)
+        out = model.decoder(torch.cat([feature.expand(n, -1), z], dim=1)).double()
+    out[:, 3:7] = nn.functional.normalize(out[:, 3:7], dim=1)
+    return out.numpy()
+
+
+def unseen_clouds(source: Path) -> dict[str, np.ndarray]:
+    """Object clouds of another release, or of a workdir's accepted objects."""
+    if (source / "manifest.json").is_file():
+        return {e.object_id: e.points for e in open_release(source).experiences()}
+    from graspdata.objects.table import read_records
+    from graspdata.workdir import objects_dir
+
+    clouds = {}
+    for record in read_records(source):
+        if record["status"] != "rejected":
+            with np.load(objects_dir(source) / record["object_id"] / "cloud.npz") as cloud:
+                clouds[record["object_id"]] = cloud["points"]
+    return clouds
+
+
+def evaluate_strategies(
+    results: list[dict[str, Any]],
+    clouds: dict[str, np.ndarray],
+    source: Path,
+    n: int,
+    out: Path,
+    seed: int,
+) -> Any:
+    """Each strategy's sampled grasps of ``clouds``' objects through ``graspdata.evaluate``."""
+    import pyarrow as pa
+
+    tables = []
+    for result in results:
+        rows = []
+        for k, (object_id, points) in enumerate(sorted(clouds.items())):
+            for grasp in sample_grasps(result["model"], points, n, seed + k):
+                rows.append(
+                    {
+                        "object_id": object_id,
+                        "wrist_translation": grasp[:3].tolist(),
+                        "wrist_quaternion_wxyz": grasp[3:7].tolist(),
+                        "joint_angles": grasp[7:].tolist(),
+                        "method": result["strategy"],
+                    }
+                )
+        tables.append(pa.Table.from_pylist(rows))
+    return graspdata.evaluate(tables, source, out, methods=[r["strategy"] for r in results])
 
 
 def report(result: dict[str, Any]) -> None:
@@ -207,6 +273,9 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         "--strategies", nargs="+", default=["finetune", "er"], choices=["finetune", "er"]
     )
     parser.add_argument("--json", action="store_true", help="end with one JSON line")
+    parser.add_argument("--evaluate", type=int, default=0, metavar="N", help="grasps per object")
+    parser.add_argument("--unseen", type=Path, help="workdir or release of unseen objects")
+    parser.add_argument("--evaluate-out", type=Path, default=Path("evaluation"))
     args = parser.parse_args(argv)
     release = open_release(args.release)
     k = min(args.experiences, len(release.experiences()))
@@ -214,6 +283,22 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     results = [train(release, settings, strategy) for strategy in args.strategies]
     for result in results:
         report(result)
+    if args.evaluate:
+        trained = {e.object_id for e in release.experiences()[:k]}
+        every = {e.object_id: e.points for e in release.experiences()}
+        sets = {"seen": ({o: c for o, c in every.items() if o in trained}, args.release)}
+        if args.unseen is not None:
+            sets["unseen"] = (unseen_clouds(args.unseen), args.unseen)
+        elif len(every) > len(trained):
+            sets["unseen"] = ({o: c for o, c in every.items() if o not in trained}, args.release)
+        for table, (name, (clouds, source)) in zip(("IV", "V"), sets.items(), strict=False):
+            evaluation = evaluate_strategies(
+                results, clouds, source, args.evaluate, args.evaluate_out / name, args.seed
+            )
+            print(f"Table {table} ({name} objects, {args.evaluate} grasps each):")
+            print(evaluation.table())
+            for result in results:
+                result[f"success_rate_{name}"] = evaluation.success_rate(result["strategy"])
     if args.json:
         print(
             json.dumps(
@@ -222,6 +307,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
                         "mal": r["mal"],
                         "forgetting": r["forgetting"],
                         "average_loss": r["average_loss"],
+                        **{k: v for k, v in r.items() if k.startswith("success_rate_")},
                     }
                     for r in results
                 }

@@ -17,13 +17,18 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+src"
 
-__all__ = ["__version__", "open_release"]
+__all__ = ["__version__", "evaluate", "open_release"]
 
 
 def __getattr__(name: str) -> object:
-    """``graspdata.open_release`` on first use: importing graspdata stays free of torch."""
+    """``graspdata.open_release`` and ``graspdata.evaluate`` on first use: importing
+    graspdata stays free of torch and MuJoCo."""
     if name == "open_release":
         from graspdata.stream import open_release
 
         return open_release
+    if name == "evaluate":
+        from graspdata.runs.evaluate import evaluate
+
+        return evaluate
     raise AttributeError(f"module 'graspdata' has no attribute {name!r}")

@@ -464,6 +464,44 @@ class PipelineSection(StrictModel):
         return stages
 
 
+class EvaluateStageConfig(StrictModel):
+    """Closed-loop evaluation of generated grasps (``graspdata evaluate``).
+
+    ``predictions`` are tables of generated grasps (``schemas/predictions.schema.json``),
+    ``objects`` a release or workdir with the meshes, hand and trial parameters; the
+    pre-grasp is derived from each grasp (``graspdata.evaluation.pregrasp``).
+    """
+
+    predictions: list[Path] = Field(min_length=1)
+    objects: Path
+    methods: list[str] | None = Field(
+        None,
+        min_length=1,
+        description="a name per predictions file (default: its method column or file name)",
+    )
+    backoff_m: float = Field(
+        0.04, gt=0.0, le=0.2, description="pre-grasp back-off along the palm normal"
+    )
+    open_fraction: float = Field(
+        0.06, ge=0.0, le=0.5, description="flexion joints opened to this share of their range"
+    )
+    squeeze_margin_rad: float = Field(
+        0.2, ge=0.0, le=1.0, description="closing target beyond the generated θ"
+    )
+    penetration: bool = Field(True, description="measure penetration depth and volume")
+
+    @field_validator("predictions", mode="before")
+    @classmethod
+    def _one_or_more(cls, value: Any) -> Any:
+        return [value] if isinstance(value, str | Path) else value
+
+    @model_validator(mode="after")
+    def _check_methods(self) -> EvaluateStageConfig:
+        if self.methods is not None and len(self.methods) != len(self.predictions):
+            raise ValueError("methods needs one name per predictions file")
+        return self
+
+
 class PipelineConfig(StrictModel):
     """A whole pipeline config file."""
 
@@ -476,6 +514,7 @@ class PipelineConfig(StrictModel):
     cornell: CornellStageConfig | None = None
     simulate: SimulateStageConfig | None = None
     tactile: TactileStageConfig | None = None
+    evaluate: EvaluateStageConfig | None = None
 
     @model_validator(mode="after")
     def _check_stage_sections(self) -> PipelineConfig:
@@ -523,6 +562,17 @@ def parse_config(
         config = config.model_copy(
             update={"objects": config.objects.model_copy(update={"sets": sets})}
         )
+    evaluate = config.evaluate
+    if base_dir is not None and evaluate is not None:
+        update = {
+            "predictions": [
+                p if p.is_absolute() else (base_dir / p).resolve() for p in evaluate.predictions
+            ],
+            "objects": evaluate.objects
+            if evaluate.objects.is_absolute()
+            else (base_dir / evaluate.objects).resolve(),
+        }
+        config = config.model_copy(update={"evaluate": evaluate.model_copy(update=update)})
     release = config.release
     if base_dir is not None and release is not None and release.dir is not None:
         if not release.dir.is_absolute():

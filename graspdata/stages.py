@@ -34,6 +34,8 @@ REGISTRY: tuple[StageEntry, ...] = (
     ),
     StageEntry("cornell", ("objects",), "graspdata.cornell.stage"),
     StageEntry("tactile", ("objects",), "graspdata.tactile.run"),
+    # reads its [evaluate] predictions and objects source, not this workdir's stages
+    StageEntry("evaluate", (), "graspdata.evaluation.stage"),
 )
 
 STAGE_NAMES: tuple[str, ...] = tuple(entry.name for entry in REGISTRY)

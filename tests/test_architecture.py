@@ -31,6 +31,7 @@ FLOORS = {
     "stream": 6,
     "cornell": 6,
     "tactile": 6,
+    "evaluation": 6,
     "pipeline": 7,
     "runs": 7,
     "cli": 7,
@@ -39,8 +40,9 @@ FLOORS = {
 # Parameter modules: plain data with no package imports above floor 0, which the config
 # validates at parse time (a bad tactile protocol override fails when the config is read).
 PARAMETER_MODULES = {"graspdata.tactile.protocol", "graspdata.sampling.grasp_types"}
-# The package root holds ``__version__`` and the lazy facade (``graspdata.open_release``);
-# every module implicitly imports it, so importing it from below is not an upward edge.
+# The package root holds ``__version__`` and the lazy facade (``graspdata.open_release``,
+# ``graspdata.evaluate``); every module implicitly imports it, so an import of the root is
+# no edge of the graph (its own lazy imports are: it sits on top).
 ROOT = "graspdata"
 
 
@@ -64,7 +66,7 @@ def import_graph() -> dict[str, set[str]]:
             for target in targets:
                 while target and target not in modules:
                     target = target.rpartition(".")[0]
-                if target and target != name:
+                if target and target not in (name, ROOT):  # the root: see ROOT
                     graph[name].add(target)
     return graph
 
@@ -106,7 +108,7 @@ def test_no_floor_imports_a_higher_one():
         f"{m} (floor {floor(m)}) imports {t} (floor {floor(t)})"
         for m, targets in graph.items()
         for t in targets
-        if t != ROOT and floor(t) > floor(m)
+        if floor(t) > floor(m)
     )
     assert upward == []
 

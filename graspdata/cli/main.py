@@ -41,6 +41,7 @@ for _name, _module in SUBCOMMANDS:
 TOP_LEVEL_COMMANDS: list[str] = [
     "graspdata.cli.grasps",
     "graspdata.cli.release",
+    "graspdata.cli.evaluate",
     "graspdata.cli.status",
 ]
 for _module in TOP_LEVEL_COMMANDS:

@@ -167,6 +167,18 @@ def run_trial(
     return _Trial(scene, candidate, data if data is not None else mujoco.MjData(scene.model)).run()
 
 
+def pregrasp_penetration(
+    scene: Scene, candidate: TrialInput, data: mujoco.MjData
+) -> tuple[float, set[str]]:
+    """The trial's own pre-grasp test: deepest hand-object penetration (m) at the start
+    pose and the contact parts (fingers, palm) that touch the object there."""
+    trial = _Trial(scene, candidate, data)
+    trial._reset()
+    geoms, distances = trial._hand_object_contacts()
+    touching = {scene.contact_parts[p] for p in scene.geom_part[geoms[distances < 0.0]]}
+    return trial._deepest_penetration_m(), touching
+
+
 class _Trial:
     """State of one running trial; every method is one protocol step or check."""
 

@@ -80,6 +80,31 @@ def test_the_tiny_pipeline_on_ray_equals_the_local_run(ray_instance, tmp_path):
         )
 
 
+def test_an_evaluation_on_ray_equals_the_local_one(ray_instance, tmp_path):
+    """``graspdata.evaluate(..., executor="ray")``: the same outcomes, byte for byte."""
+    import pyarrow as pa
+
+    import graspdata
+    from graspdata.release.reader import open_release
+
+    config = parse_config(tiny_config(write_meshes(tmp_path / "meshes")))
+    summary = run_pipeline(
+        config,
+        tmp_path / "work",
+        workers=1,
+        show_progress=False,
+        releases_dir=tmp_path / "releases",
+        data_cards_dir=None,
+    )
+    release = open_release(summary.release.path)
+    columns = ["object_id", "wrist_translation", "wrist_quaternion_wxyz", "joint_angles"]
+    grasps = pa.concat_tables([e.read_grasps(columns) for e in release.experiences()])
+    local = graspdata.evaluate(grasps, release.root, tmp_path / "local", workers=1)
+    on_ray = graspdata.evaluate(grasps, release.root, tmp_path / "ray", executor="ray")
+    assert on_ray.outcomes_path.read_bytes() == local.outcomes_path.read_bytes()
+    assert on_ray.summary["methods"] == local.summary["methods"]
+
+
 @pytest.mark.slow
 def test_the_cli_starts_and_stops_its_own_local_instance(tmp_path):
     """``graspdata run --executor ray`` without ``--address`` starts Ray itself (slow: a

@@ -1,0 +1,204 @@
+"""Generated grasps to evaluate: read any method's table, check every row, say why one is bad.
+
+A predictions table (``schemas/predictions.schema.json``) holds one row per generated
+grasp in the release grasp schema's names, frames and units: ``object_id``,
+``wrist_translation`` (m, object frame), ``wrist_quaternion_wxyz``, ``joint_angles``
+(rad, in the hand's ``joint_names`` order), optionally ``method`` and ``grasp_index``,
+and any other columns, which are kept. It is a Parquet file, a folder of them, an
+``.npz`` or an ``.h5`` file (one array or dataset per column; strings as bytes or str).
+
+A row that cannot be simulated as given becomes ``invalid_grasp`` with its reason and the
+run goes on: an unknown object, a θ of the wrong length, NaN or Inf, a quaternion whose
+norm is off by more than 1e-3 (within that it is normalised), an angle more than
+0.01 rad outside the hand's limits (within that it is clipped).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+REQUIRED_COLUMNS = ("object_id", "wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
+QUATERNION_NORM_TOLERANCE = 1e-3
+JOINT_LIMIT_TOLERANCE_RAD = 0.01
+INVALID = "invalid_grasp"
+
+
+class PredictionsError(ValueError):
+    """A predictions file that cannot be read at all; the message names it."""
+
+
+@dataclass(frozen=True)
+class GraspRequest:
+    """One valid generated grasp, ready to simulate (quaternion unit, θ inside limits)."""
+
+    row: int
+    method: str
+    object_id: str
+    grasp_index: int
+    wrist_translation_m: tuple[float, float, float]
+    wrist_quaternion_wxyz: tuple[float, float, float, float]
+    joint_angles_rad: tuple[float, ...]
+
+
+def read_predictions(path: Path) -> pa.Table:
+    """The predictions at ``path`` as one Arrow table (file order, then row order)."""
+    path = Path(path)
+    if path.is_dir():
+        parts = sorted(path.rglob("*.parquet"))
+        if not parts:
+            raise PredictionsError(f"{path}: a folder without .parquet files")
+        table = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="default")
+    elif not path.is_file():
+        raise PredictionsError(f"{path}: no such file or folder")
+    elif path.suffix == ".parquet":
+        table = pq.read_table(path)
+    elif path.suffix == ".npz":
+        table = _npz_table(path)
+    elif path.suffix in (".h5", ".hdf5"):
+        table = _h5_table(path)
+    else:
+        raise PredictionsError(f"{path}: expected .parquet, a folder of them, .npz or .h5")
+    missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
+    if missing:
+        raise PredictionsError(
+            f"{path}: missing required columns {missing} (has {table.column_names}); see "
+            "schemas/predictions.schema.json"
+        )
+    return _normalized(table, path)
+
+
+_TYPES = {
+    "object_id": pa.string(),
+    "wrist_translation": pa.list_(pa.float64()),
+    "wrist_quaternion_wxyz": pa.list_(pa.float64()),
+    "joint_angles": pa.list_(pa.float64()),
+}
+
+
+def _normalized(table: pa.Table, path: Path) -> pa.Table:
+    """The required columns as string and float64 lists, whatever width the file used."""
+    for name, wanted in _TYPES.items():
+        index = table.column_names.index(name)
+        try:
+            column = table.column(name).cast(wanted)
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as error:
+            raise PredictionsError(
+                f"{path}: column {name} ({table.schema.field(name).type}) is not {wanted}: {error}"
+            ) from None
+        table = table.set_column(index, pa.field(name, wanted), column)
+    return table
+
+
+def _column(values: np.ndarray) -> pa.Array:
+    if values.dtype.kind in "SO":
+        return pa.array([v.decode() if isinstance(v, bytes) else v for v in values.tolist()])
+    if values.dtype.kind == "U":
+        return pa.array(values.tolist())
+    if values.ndim == 2:
+        return pa.array(list(values))
+    return pa.array(values)
+
+
+def _npz_table(path: Path) -> pa.Table:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return pa.table({name: _column(data[name]) for name in data.files})
+    except (OSError, ValueError) as error:
+        raise PredictionsError(f"{path}: not a readable .npz ({error})") from None
+
+
+def _h5_table(path: Path) -> pa.Table:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as file:
+            names = [n for n in file if isinstance(file[n], h5py.Dataset)]
+            return pa.table({name: _column(np.asarray(file[name][()])) for name in names})
+    except OSError as error:
+        raise PredictionsError(f"{path}: not a readable HDF5 file ({error})") from None
+
+
+def method_column(table: pa.Table, default: str) -> list[str]:
+    """Each row's method: the ``method`` column, else ``default`` (the file's name)."""
+    if "method" not in table.column_names:
+        return [default] * table.num_rows
+    return [default if m is None else str(m) for m in table.column("method").to_pylist()]
+
+
+def grasp_indices(table: pa.Table, methods: Sequence[str], objects: Sequence[str]) -> list[int]:
+    """Each row's ``grasp_index``, else its position among its method and object's rows."""
+    if "grasp_index" in table.column_names:
+        given = table.column("grasp_index").to_pylist()
+        if all(isinstance(v, int) for v in given):
+            return [int(v) for v in given]
+    counters: dict[tuple[str, str], int] = {}
+    indices = []
+    for key in zip(methods, objects, strict=True):
+        indices.append(counters.get(key, 0))
+        counters[key] = indices[-1] + 1
+    return indices
+
+
+def _floats(value: object, length: int | None) -> np.ndarray | str:
+    """The value as float64 of ``length`` items, or why it is not one."""
+    if value is None:
+        return "missing"
+    try:
+        array = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        return "not numbers"
+    if length is not None and array.shape != (length,):
+        return f"{array.size} values, expected {length}"
+    return array
+
+
+def check_row(
+    values: dict[str, object],
+    known_objects: set[str],
+    joint_lower_rad: np.ndarray,
+    joint_upper_rad: np.ndarray,
+) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray] | None, str | None]:
+    """(translation, unit quaternion, θ inside limits), or None and the reason."""
+    object_id = values["object_id"]
+    if object_id not in known_objects:
+        return None, f"unknown object {object_id!r}"
+    parts = []
+    for name, length in (
+        ("wrist_translation", 3),
+        ("wrist_quaternion_wxyz", 4),
+        ("joint_angles", len(joint_lower_rad)),
+    ):
+        array = _floats(values[name], length)
+        if isinstance(array, str):
+            return None, f"{name}: {array}"
+        if not np.isfinite(array).all():
+            return None, f"{name}: NaN or Inf"
+        parts.append(array)
+    translation, quaternion, theta = parts
+    norm = float(np.linalg.norm(quaternion))
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        return None, f"wrist_quaternion_wxyz: norm {norm:.6g}, not within 1e-3 of 1"
+    low, high = joint_lower_rad - theta, theta - joint_upper_rad
+    worst = int(np.argmax(np.maximum(low, high)))
+    excess = float(max(low[worst], high[worst]))
+    if excess > JOINT_LIMIT_TOLERANCE_RAD:
+        return None, f"joint_angles[{worst}]: {excess:.4g} rad outside the hand's limits"
+    return (translation, quaternion / norm, np.clip(theta, joint_lower_rad, joint_upper_rad)), None
+
+
+def row_values(table: pa.Table, row: int) -> dict[str, object]:
+    """The required columns of one row as Python values."""
+    return {name: table.column(name)[row].as_py() for name in REQUIRED_COLUMNS}
+
+
+def object_ids(table: pa.Table) -> list[str]:
+    """The ``object_id`` column as strings (a null id becomes ``""``)."""
+    column = pc.cast(table.column("object_id"), pa.string())
+    return [v or "" for v in column.to_pylist()]

@@ -1,0 +1,241 @@
+"""``summary.json``, ``report.md`` and plots of an evaluation, in seed 000's terms.
+
+Per method (a row of seed 000's Tables IV and V): **SR** (%) = successes / every grasp
+given, invalid ones included (a model that emits an unusable grasp has failed it);
+**penetration depth** (cm) and **volume** (cm³, 0.5 cm voxels) = means over the grasps
+the trial settled (every valid grasp that closed; a pre-grasp collision or an invalid
+row has no settled grasp). The same per object set (the object table's ``source``:
+``ycb-like`` seen, ``egad-like`` unseen, or whatever the objects carry) and per object;
+failure reasons; contacts per finger of the successes; and the **diversity** of the
+successful grasps as DexGraspNet measures it: per joint, the entropy (nats) of the
+histogram of the generated angles over 100 equal bins of the joint's range, then the
+mean over joints (0: every success has the same θ; ln 100 = 4.6 at most).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from graspdata.atomic import write_bytes_atomic, write_json_atomic
+from graspdata.release.datacard import markdown_table, save_png
+
+ENTROPY_BINS = 100
+SUMMARY = "summary.json"
+REPORT = "report.md"
+PLOTS = {"success_by_object": "plots/success_by_object.png", "depth": "plots/penetration.png"}
+
+
+def joint_entropy(theta: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[float]:
+    """Per joint: entropy (nats) of ``theta``'s histogram over ``ENTROPY_BINS`` bins."""
+    entropies = []
+    for j in range(len(lower)):
+        if len(theta) == 0 or upper[j] <= lower[j]:
+            entropies.append(0.0)
+            continue
+        counts, _ = np.histogram(theta[:, j], ENTROPY_BINS, range=(lower[j], upper[j]))
+        p = counts[counts > 0] / counts.sum()
+        entropies.append(float(-(p * np.log(p)).sum()))
+    return entropies
+
+
+def _mean(values: Sequence[float | None]) -> float | None:
+    present = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.mean(present)) if present else None
+
+
+def _metrics(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    settled = [r for r in rows if r["settled_joint_angles"] is not None]
+    depth = _mean([r["penetration_depth_m"] for r in settled])
+    volume = _mean([r["penetration_volume_m3"] for r in settled])
+    n_success = sum(r["success"] for r in rows)
+    return {
+        "n_grasps": len(rows),
+        "n_invalid": sum(not r["valid"] for r in rows),
+        "n_success": n_success,
+        "success_rate": n_success / len(rows) if rows else None,
+        "penetration_depth_cm": None if depth is None else 100 * depth,
+        "penetration_volume_cm3": None if volume is None else 1e6 * volume,
+    }
+
+
+def summarize(
+    outcomes: pa.Table,
+    object_sets: dict[str, str],
+    finger_names: Sequence[str],
+    joint_limits: tuple[np.ndarray, np.ndarray],
+    protocol: dict[str, Any],
+) -> dict[str, Any]:
+    """Everything ``summary.json`` holds (see the module docstring)."""
+    rows = outcomes.to_pylist()
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    result: dict[str, Any] = {"protocol": protocol, "methods": {}}
+    for method in methods:
+        mine = [r for r in rows if r["method"] == method]
+        successes = [r for r in mine if r["success"]]
+        n_joints = len(joint_limits[0])
+        theta = np.array([r["joint_angles"] for r in successes], dtype=np.float64)
+        entropies = joint_entropy(theta.reshape(len(successes), n_joints), *joint_limits)
+        contacts = np.array(
+            [r["contacts_per_finger"] for r in successes if r["contacts_per_finger"]]
+        )
+        sets = sorted({object_sets.get(r["object_id"], "unknown") for r in mine})
+        objects = list(dict.fromkeys(r["object_id"] for r in mine))
+        result["methods"][method] = {
+            **_metrics(mine),
+            "by_set": {
+                s: _metrics([r for r in mine if object_sets.get(r["object_id"], "unknown") == s])
+                for s in sets
+            },
+            "by_object": {o: _metrics([r for r in mine if r["object_id"] == o]) for o in objects},
+            "failure_reasons": dict(
+                sorted(Counter(r["failure_reason"] for r in mine if not r["success"]).items())
+            ),
+            "invalid_reasons": dict(
+                sorted(Counter(r["invalid_reason"] for r in mine if not r["valid"]).items())
+            ),
+            "contacts_per_finger": {
+                f: {
+                    "mean": float(contacts[:, i].mean()) if len(contacts) else None,
+                    "touching_share": float((contacts[:, i] > 0).mean()) if len(contacts) else None,
+                }
+                for i, f in enumerate(finger_names)
+            },
+            "diversity": {
+                "joint_entropy_nats_mean": float(np.mean(entropies)) if entropies else 0.0,
+                "joint_entropy_nats": [round(e, 6) for e in entropies],
+                "bins": ENTROPY_BINS,
+            },
+        }
+    return result
+
+
+def _percent(value: float | None) -> str:
+    return "–" if value is None else f"{100 * value:.1f}"
+
+
+def _table_rows(metrics: dict[str, dict[str, Any]]) -> list[tuple[Any, ...]]:
+    return [
+        (
+            name,
+            m["penetration_depth_cm"],
+            m["penetration_volume_cm3"],
+            _percent(m["success_rate"]),
+            m["n_grasps"],
+        )
+        for name, m in metrics.items()
+    ]
+
+
+HEADER = ["method", "depth (cm) ↓", "volume (cm³) ↓", "SR (%) ↑", "grasps"]
+
+
+def render_report(summary: dict[str, Any]) -> str:
+    """``report.md``: seed 000's table for all methods, then per set, object and reason."""
+    methods = summary["methods"]
+    lines = [
+        "# Grasp evaluation",
+        "",
+        "Seed 000's protocol (§V-C): approach and close, gravity, shake; the source's "
+        "meshes, hand and trial parameters. SR counts every grasp given; depth and volume "
+        "are means over the grasps that settled. The derived pre-grasp and the metric "
+        "definitions: `graspdata/evaluation/pregrasp.py`, `graspdata/evaluation/report.py`.",
+        "",
+        "## All objects",
+        "",
+        markdown_table(HEADER, _table_rows(methods)),
+        "",
+    ]
+    sets = sorted({s for m in methods.values() for s in m["by_set"]})
+    for object_set in sets:
+        per_set = {
+            n: m["by_set"][object_set] for n, m in methods.items() if object_set in m["by_set"]
+        }
+        lines += [
+            f"## Object set: {object_set}",
+            "",
+            markdown_table(HEADER, _table_rows(per_set)),
+            "",
+        ]
+    for name, m in methods.items():
+        by_object = [
+            (o, _percent(v["success_rate"]), v["n_grasps"]) for o, v in m["by_object"].items()
+        ]
+        reasons = list(m["failure_reasons"].items()) or [("none", 0)]
+        fingers = [
+            (f, v["mean"], _percent(v["touching_share"]))
+            for f, v in m["contacts_per_finger"].items()
+        ]
+        diversity = m["diversity"]
+        lines += [
+            f"## {name}",
+            "",
+            markdown_table(["object", "SR (%)", "grasps"], by_object),
+            "",
+            markdown_table(["failure reason", "grasps"], reasons),
+            "",
+            "Contacts per finger of the successful grasps:",
+            "",
+            markdown_table(["finger", "contacts (mean)", "touching (%)"], fingers),
+            "",
+            f"Diversity of the successful grasps: mean joint-angle entropy "
+            f"{diversity['joint_entropy_nats_mean']:.3f} nats ({diversity['bins']} bins per "
+            f"joint range, at most {math.log(diversity['bins']):.2f}).",
+            "",
+        ]
+        if m["invalid_reasons"]:
+            invalid = list(m["invalid_reasons"].items())
+            lines += [markdown_table(["invalid input", "grasps"], invalid), ""]
+    lines += [f"![success by object]({PLOTS['success_by_object']})", ""]
+    lines += [f"![penetration depth]({PLOTS['depth']})", ""]
+    return "\n".join(lines)
+
+
+def write_plots(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> None:
+    """Success rate per object and method; penetration depth of the settled grasps."""
+    from matplotlib.figure import Figure
+
+    methods = summary["methods"]
+    figure = Figure(figsize=(8, 3.5))
+    axes = figure.subplots()
+    objects = list(dict.fromkeys(o for m in methods.values() for o in m["by_object"]))
+    width = 0.8 / max(1, len(methods))
+    for k, (name, m) in enumerate(methods.items()):
+        rates = [100 * (m["by_object"].get(o, {}).get("success_rate") or 0.0) for o in objects]
+        axes.bar(np.arange(len(objects)) + k * width, rates, width, label=name)
+    axes.set_xticks(
+        np.arange(len(objects)) + 0.4 - width / 2, objects, rotation=60, ha="right", fontsize=6
+    )
+    axes.set_ylabel("success rate (%)")
+    axes.legend(fontsize=7)
+    figure.tight_layout()
+    save_png(figure, Path(out_dir) / PLOTS["success_by_object"])
+    figure = Figure(figsize=(5, 3))
+    axes = figure.subplots()
+    rows = outcomes.select(["method", "penetration_depth_m"]).to_pylist()
+    for name in methods:
+        depths = [
+            100 * r["penetration_depth_m"]
+            for r in rows
+            if r["method"] == name and r["penetration_depth_m"] is not None
+        ]
+        if depths:
+            axes.hist(depths, bins=30, alpha=0.6, label=name)
+    axes.set_xlabel("penetration depth (cm)")
+    axes.set_ylabel("grasps")
+    axes.legend(fontsize=7)
+    figure.tight_layout()
+    save_png(figure, Path(out_dir) / PLOTS["depth"])
+
+
+def write_report(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> None:
+    """Write ``summary.json``, ``report.md`` and the plots into ``out_dir``."""
+    write_json_atomic(Path(out_dir) / SUMMARY, summary)
+    write_plots(out_dir, summary, outcomes)
+    write_bytes_atomic(Path(out_dir) / REPORT, render_report(summary).encode())

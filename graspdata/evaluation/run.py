@@ -1,0 +1,323 @@
+"""Evaluate generated grasps: one task per (method, object), cached, merged in input order.
+
+Each task builds the object's scene once (``graspdata.sim.object_trials.ObjectTrials``,
+the simulate stage's own code), derives each grasp's trial input
+(``graspdata.evaluation.pregrasp``), runs the trial, measures penetration and writes its
+rows, through ``trial_row``, to ``OUT/shards/<method>/<object_id>.parquet`` with a cache
+key (the grasps, the source, the trial parameters, the hand, MuJoCo and the derivation
+rule). A rerun with the same inputs reuses every shard, so an interrupted evaluation
+resumes and a finished one does no trial twice. Invalid rows are recorded without a
+trial. ``OUT/outcomes.parquet`` then holds every input row with its outcome.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+import graspdata.evaluation.predictions as preds
+from graspdata.atomic import atomic_path, sha256_json
+from graspdata.evaluation.pregrasp import (
+    PregraspRule,
+    clear_pregrasp,
+    derive_trial_input,
+    trial_seed,
+)
+from graspdata.evaluation.source import ObjectSource
+from graspdata.executors import Executor
+from graspdata.hands import HandSpec, get_hand
+from graspdata.hands.spec import load_hand_spec
+from graspdata.schemas import arrow_schema
+from graspdata.sim.object_trials import ObjectTrials, trial_row
+from graspdata.tasks import run_tasks
+from graspdata.workdir import CACHE_KEY_METADATA, read_cache_key
+
+EVALUATION_VERSION = 1
+OUTCOMES = "outcomes.parquet"
+SHARDS_DIR = "shards"
+OUTCOME_SCHEMA = "evaluation-outcomes"
+_SETTLED = {
+    "wrist_translation": "settled_wrist_translation",
+    "wrist_quaternion_wxyz": "settled_wrist_quaternion_wxyz",
+    "joint_angles": "settled_joint_angles",
+}
+
+
+@dataclass(frozen=True)
+class ObjectEvaluationJob:
+    """One method's valid grasps of one object, and where their rows go (picklable)."""
+
+    method: str
+    object_id: str
+    object_dir: Path
+    hand_dir: Path | None
+    hand_name: str
+    params: Any  # SimParams
+    rule: PregraspRule
+    penetration: bool
+    requests: tuple[preds.GraspRequest, ...]
+    shard: Path
+    key: str
+
+
+@dataclass(frozen=True)
+class ObjectEvaluation:
+    """What one task did."""
+
+    method: str
+    object_id: str
+    n_grasps: int
+    n_success: int
+    cache_hit: bool
+    seconds: float
+    sim_steps: int
+
+
+@functools.cache
+def _hand(hand_dir: Path | None, hand_name: str) -> HandSpec:
+    return load_hand_spec(hand_dir) if hand_dir is not None else get_hand(hand_name)
+
+
+def _candidate(request: preds.GraspRequest, trial: Any) -> dict[str, Any]:
+    """The candidate row ``trial_row`` expects, from a request and its derived input."""
+    return {
+        "grasp_id": f"{request.object_id}-{request.grasp_index:06d}",
+        "object_id": request.object_id,
+        "candidate_index": request.grasp_index,
+        "seed": trial.seed,
+        "grasp_type": "generated",
+        "pregrasp_wrist_translation": list(trial.wrist_pos_m),
+        "pregrasp_wrist_quaternion_wxyz": list(trial.wrist_quat_wxyz),
+        "pregrasp_joint_angles": list(trial.pregrasp_theta_rad),
+        "target_joint_angles": list(trial.target_theta_rad),
+    }
+
+
+def outcome_row(request: preds.GraspRequest, record: dict[str, Any]) -> dict[str, Any]:
+    """An outcomes row from a trials-schema record (the settled grasp renamed)."""
+    row = {_SETTLED.get(k, k): v for k, v in record.items()}
+    for name in ("grasp_id", "candidate_index", "grasp_type"):
+        row.pop(name)
+    row.update(
+        method=request.method,
+        object_id=request.object_id,
+        grasp_index=request.grasp_index,
+        row=request.row,
+        valid=True,
+        invalid_reason=None,
+    )
+    return row
+
+
+def evaluate_object(job: ObjectEvaluationJob) -> ObjectEvaluation:
+    """Simulate one method's grasps of one object and write its shard (the task)."""
+    started = time.perf_counter()
+    hand = _hand(job.hand_dir, job.hand_name)
+    trials = ObjectTrials(hand, job.object_dir, job.params)
+    params_hash = job.params.params_hash()
+    rows = []
+    for request in job.requests:
+        trial = derive_trial_input(
+            hand,
+            job.rule,
+            np.asarray(request.wrist_translation_m),
+            np.asarray(request.wrist_quaternion_wxyz),
+            np.asarray(request.joint_angles_rad),
+            trial_seed(request.method, request.object_id, request.grasp_index),
+        )
+        trial = clear_pregrasp(trials.scene, trials.data, trial)
+        candidate = _candidate(request, trial)
+        result = trials.run(candidate)
+        penetration = trials.penetration(result) if job.penetration else None
+        record = trial_row(candidate, result, hand, params_hash, penetration)
+        rows.append(outcome_row(request, record))
+    schema = arrow_schema(OUTCOME_SCHEMA)
+    table = pa.Table.from_pylist(rows, schema=schema)
+    table = table.replace_schema_metadata({CACHE_KEY_METADATA: job.key.encode()})
+    with atomic_path(job.shard) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+    return ObjectEvaluation(
+        job.method,
+        job.object_id,
+        len(rows),
+        sum(r["success"] for r in rows),
+        False,
+        time.perf_counter() - started,
+        sum(r["sim_steps"] for r in rows),
+    )
+
+
+def _invalid_row(method: str, object_id: str, index: int, row: int, reason: str) -> dict:
+    return {
+        "method": method,
+        "object_id": object_id,
+        "grasp_index": index,
+        "row": row,
+        "valid": False,
+        "invalid_reason": reason,
+        "success": False,
+        "failure_reason": preds.INVALID,
+    }
+
+
+@dataclass
+class PlannedEvaluation:
+    """The input rows, the tasks to run and the invalid rows, before any trial."""
+
+    inputs: pa.Table  # every prediction row, files in order, with method/grasp_index/row
+    jobs: list[ObjectEvaluationJob]
+    invalid: list[dict[str, Any]]
+
+
+def _shard_path(out_dir: Path, method: str, object_id: str) -> Path:
+    folder = hashlib.sha256(method.encode()).hexdigest()[:12]
+    return Path(out_dir) / SHARDS_DIR / folder / f"{object_id}.parquet"
+
+
+def plan_evaluation(
+    tables: Sequence[tuple[pa.Table, str]],
+    source: ObjectSource,
+    out_dir: Path,
+    rule: PregraspRule,
+    penetration: bool,
+) -> PlannedEvaluation:
+    """Check every row and group the valid ones into (method, object) tasks."""
+    hand = source.hand()
+    lower, upper = hand.joint_limits_rad
+    known = set(source.object_dirs)
+    groups: dict[tuple[str, str], list[preds.GraspRequest]] = {}
+    invalid: list[dict[str, Any]] = []
+    inputs = []
+    offset = 0
+    for table, default_method in tables:
+        methods = preds.method_column(table, default_method)
+        objects = preds.object_ids(table)
+        indices = preds.grasp_indices(table, methods, objects)
+        for i in range(table.num_rows):
+            row = offset + i
+            checked, reason = preds.check_row(preds.row_values(table, i), known, lower, upper)
+            if checked is None:
+                invalid.append(_invalid_row(methods[i], objects[i], indices[i], row, str(reason)))
+                continue
+            translation, quaternion, theta = checked
+            groups.setdefault((methods[i], objects[i]), []).append(
+                preds.GraspRequest(
+                    row,
+                    methods[i],
+                    objects[i],
+                    indices[i],
+                    tuple(float(v) for v in translation),
+                    tuple(float(v) for v in quaternion),
+                    tuple(float(v) for v in theta),
+                )
+            )
+        inputs.append(
+            table.append_column("_method", pa.array(methods))
+            .append_column("_grasp_index", pa.array(indices, pa.int64()))
+            .append_column("_row", pa.array(range(offset, offset + table.num_rows), pa.int64()))
+        )
+        offset += table.num_rows
+    common = {
+        "version": EVALUATION_VERSION,
+        "source": source.identity,
+        "params_sha256": source.params.params_hash(),
+        "hand_sha256": hand.model_sha256,
+        "mujoco": mujoco.__version__,
+        "rule": rule.describe(),
+        "penetration": penetration,
+    }
+    jobs = []
+    for (method, object_id), requests in groups.items():
+        key = sha256_json({**common, "method": method, "object_id": object_id,
+                           "grasps": [_request_json(r) for r in requests]})  # fmt: skip
+        jobs.append(
+            ObjectEvaluationJob(
+                method,
+                object_id,
+                source.object_dirs[object_id],
+                source.hand_dir,
+                source.hand_name,
+                source.params,
+                rule,
+                penetration,
+                tuple(requests),
+                _shard_path(out_dir, method, object_id),
+                key,
+            )
+        )
+    merged = pa.concat_tables(inputs, promote_options="default") if inputs else pa.table({})
+    return PlannedEvaluation(merged, jobs, invalid)
+
+
+def _request_json(request: preds.GraspRequest) -> list[Any]:
+    return [
+        request.row,
+        request.grasp_index,
+        list(request.wrist_translation_m),
+        list(request.wrist_quaternion_wxyz),
+        list(request.joint_angles_rad),
+    ]
+
+
+def run_planned(
+    plan: PlannedEvaluation, executor: Executor | None, show_progress: bool
+) -> tuple[list[ObjectEvaluation], dict[str, str]]:
+    """Run the tasks whose shards are not current; (what each did, failures by task)."""
+    done, pending = [], []
+    for job in plan.jobs:
+        if job.shard.is_file() and read_cache_key(job.shard) == job.key:
+            table = pq.read_table(job.shard, columns=["success", "sim_steps"])
+            n_success = int(np.sum(table.column("success").to_numpy()))
+            steps = int(np.nansum(table.column("sim_steps").to_numpy(zero_copy_only=False)))
+            done.append(
+                ObjectEvaluation(
+                    job.method, job.object_id, table.num_rows, n_success, True, 0.0, steps
+                )
+            )
+        else:
+            pending.append(job)
+    results = run_tasks(
+        evaluate_object,
+        pending,
+        executor,
+        "evaluate",
+        show_progress,
+        weight=lambda job: len(job.requests),
+        unit="grasps",
+        already_done=sum(o.n_grasps for o in done),
+    )
+    failures = {
+        f"{pending[i].method}/{pending[i].object_id}": error for i, error in results.errors.items()
+    }
+    return done + results.in_order(), failures
+
+
+def merge_outcomes(plan: PlannedEvaluation, out_dir: Path) -> pa.Table:
+    """Every input row with its outcome, in input order (the prediction's columns first)."""
+    schema = arrow_schema(OUTCOME_SCHEMA)
+    parts = [pq.read_table(job.shard) for job in plan.jobs if job.shard.is_file()]
+    parts.append(pa.Table.from_pylist(plan.invalid, schema=schema))
+    outcomes = pa.concat_tables([p.cast(schema) for p in parts]).sort_by("row")
+    inputs = plan.inputs.sort_by("_row")
+    if inputs.column("_row").to_pylist() != outcomes.column("row").to_pylist():
+        raise RuntimeError(f"{out_dir}: an evaluation task did not finish; rerun to resume")
+    own = {"method", "grasp_index", "object_id", "_method", "_grasp_index", "_row"}
+    columns, names = [], []
+    for name in inputs.column_names:
+        if name not in own:
+            columns.append(inputs.column(name))
+            names.append(f"input_{name}" if name in schema.names else name)
+    merged = pa.table(columns + outcomes.columns, names=names + outcomes.column_names)
+    with atomic_path(Path(out_dir) / OUTCOMES) as tmp:
+        pq.write_table(merged, tmp, compression="zstd")
+    return merged

@@ -1,0 +1,91 @@
+"""Where the objects, the hand and the protocol of an evaluation come from.
+
+A **release** carries everything: meshes, hulls and MJCF per object, the hand model and
+the trial parameters (read through the one release reader). A **workdir** has the
+objects stage's folders, the trial parameters beside the trials, and the hand the
+workdir's pipeline config names. Either way the protocol is the one that labelled the
+data, so a model's grasps are judged exactly as the training grasps were.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from graspdata.atomic import sha256_json
+from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
+from graspdata.hands.spec import load_hand_spec
+from graspdata.objects.table import read_records, table_path
+from graspdata.release import layout
+from graspdata.release.reader import open_release
+from graspdata.trial_params import SimParams, read_sim_params
+from graspdata.workdir import RESOLVED_CONFIG, objects_dir, trials_dir
+
+
+class SourceError(ValueError):
+    """A source folder that is neither a release nor a simulated workdir."""
+
+
+@dataclass(frozen=True)
+class ObjectSource:
+    """Objects, hand and trial parameters to evaluate against; picklable."""
+
+    root: Path
+    kind: str  # "release" or "workdir"
+    object_dirs: dict[str, Path]
+    object_sets: dict[str, str]  # object_id -> its set (the object table's ``source``)
+    hand_dir: Path | None  # a release's own hand folder; None: the package's hand
+    hand_name: str
+    params: SimParams
+    identity: str  # what the cache keys hash: the release content or the object keys
+
+    def hand(self) -> HandSpec:
+        return load_hand_spec(self.hand_dir) if self.hand_dir else get_hand(self.hand_name)
+
+
+def open_source(path: Path) -> ObjectSource:
+    """The source at ``path``: a release (a folder with ``manifest.json``) or a workdir."""
+    path = Path(path).resolve()
+    if (path / layout.MANIFEST).is_file():
+        return _release_source(path)
+    if table_path(path).is_file():
+        return _workdir_source(path)
+    raise SourceError(f"{path}: neither a release (manifest.json) nor a workdir (objects/)")
+
+
+def _release_source(path: Path) -> ObjectSource:
+    release = open_release(path)
+    rows = release.object_rows()
+    kept = release.manifest.experience_order
+    return ObjectSource(
+        root=release.root,
+        kind="release",
+        object_dirs={oid: release.object_dir(oid) for oid in kept},
+        object_sets={oid: str(rows[oid].get("source") or "objects") for oid in kept},
+        hand_dir=release.hand_dir,
+        hand_name=release.manifest.hand.name,
+        params=read_sim_params(release.trial_params_path.parent),
+        identity=release.content_sha256,
+    )
+
+
+def _workdir_source(path: Path) -> ObjectSource:
+    accepted = [r for r in read_records(path) if r.get("status") in ("ok", "repaired")]
+    if not (trials_dir(path) / "trial_params.json").is_file():
+        raise SourceError(f"{path}: no trial parameters yet (run the simulate stage first)")
+    hand_name = DEFAULT_HAND
+    resolved = path / RESOLVED_CONFIG
+    if resolved.is_file():
+        sample = json.loads(resolved.read_text()).get("sample") or {}
+        hand_name = sample.get("hand", DEFAULT_HAND)
+    return ObjectSource(
+        root=path,
+        kind="workdir",
+        object_dirs={r["object_id"]: objects_dir(path) / r["object_id"] for r in accepted},
+        object_sets={r["object_id"]: str(r.get("source") or "objects") for r in accepted},
+        hand_dir=None,
+        hand_name=hand_name,
+        params=read_sim_params(trials_dir(path)),
+        identity=sha256_json({r["object_id"]: r.get("cache_key") for r in accepted}),
+    )

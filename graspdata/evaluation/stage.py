@@ -1,0 +1,145 @@
+"""The evaluate stage: run any method's generated grasps through the simulate protocol.
+
+Registered like every stage, so ``graspdata evaluate`` (and ``graspdata.evaluate``) run
+through the runner: the output folder is the stage's workdir (its lock, its run log),
+the executor is the runner's (local pool or Ray), and a rerun reuses every finished
+(method, object) shard. Outputs in the folder: ``outcomes.parquet``
+(``schemas/evaluation-outcomes.schema.json`` plus the predictions' own columns),
+``summary.json``, ``report.md`` and ``plots/``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import pyarrow.parquet as pq
+
+import graspdata.evaluation.predictions as preds
+from graspdata.config import EvaluateStageConfig
+from graspdata.evaluation.pregrasp import PregraspRule
+from graspdata.evaluation.report import REPORT, SUMMARY, render_report, summarize, write_report
+from graspdata.evaluation.run import (
+    OUTCOMES,
+    ObjectEvaluation,
+    merge_outcomes,
+    plan_evaluation,
+    run_planned,
+)
+from graspdata.evaluation.source import open_source
+from graspdata.stage import Stage, StageContext, StageLine, StageStatus, StatusContext
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class EvaluationReport:
+    """An evaluation's results: the per-method summary and where the files are."""
+
+    out_dir: Path
+    summary: dict[str, Any]
+    tasks: list[ObjectEvaluation] = field(default_factory=list)
+    failures: dict[str, str] = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def outcomes_path(self) -> Path:
+        return self.out_dir / OUTCOMES
+
+    @property
+    def methods(self) -> list[str]:
+        return list(self.summary["methods"])
+
+    def success_rate(self, method: str | None = None) -> float | None:
+        """SR of ``method`` (the only one when not given), as a fraction."""
+        name = method if method is not None else self.methods[0]
+        return self.summary["methods"][name]["success_rate"]
+
+    def table(self) -> str:
+        """Seed 000's table for every method (Markdown), as in ``report.md``."""
+        return render_report(self.summary).split("## All objects\n\n", 1)[1].split("\n\n")[0]
+
+
+def rule_of(settings: EvaluateStageConfig) -> PregraspRule:
+    return PregraspRule(settings.backoff_m, settings.open_fraction, settings.squeeze_margin_rad)
+
+
+def run_evaluation(
+    settings: EvaluateStageConfig,
+    out_dir: Path,
+    executor: Any = None,
+    show_progress: bool = False,
+) -> EvaluationReport:
+    """Evaluate ``settings.predictions`` against ``settings.objects`` into ``out_dir``."""
+    started = time.perf_counter()
+    source = open_source(settings.objects)
+    names = settings.methods or [None] * len(settings.predictions)
+    tables = [
+        (preds.read_predictions(path), name or Path(path).stem)
+        for path, name in zip(settings.predictions, names, strict=True)
+    ]
+    rule = rule_of(settings)
+    plan = plan_evaluation(tables, source, out_dir, rule, settings.penetration)
+    tasks, failures = run_planned(plan, executor, show_progress)
+    if failures:
+        listed = "; ".join(f"{k}: {v}" for k, v in sorted(failures.items())[:3])
+        raise RuntimeError(f"{len(failures)} evaluation tasks failed ({listed}); rerun resumes")
+    outcomes = merge_outcomes(plan, out_dir)
+    hand = source.hand()
+    protocol = {
+        "source": str(source.root),
+        "source_kind": source.kind,
+        "source_identity": source.identity,
+        "hand": hand.name,
+        "hand_sha256": hand.model_sha256,
+        "params_sha256": source.params.params_hash(),
+        "mujoco": mujoco.__version__,
+        "pregrasp_rule": rule.describe(),
+        "penetration": settings.penetration,
+    }
+    summary = summarize(
+        outcomes, source.object_sets, hand.finger_names, hand.joint_limits_rad, protocol
+    )
+    write_report(out_dir, summary, outcomes)
+    return EvaluationReport(Path(out_dir), summary, tasks, failures, time.perf_counter() - started)
+
+
+def _run(ctx: StageContext) -> EvaluationReport:
+    assert ctx.config.evaluate is not None
+    report = run_evaluation(ctx.config.evaluate, ctx.workdir, ctx.executor, ctx.show_progress)
+    for method in report.methods:
+        m = report.summary["methods"][method]
+        log.info(
+            "evaluate %s: %d/%d successes (%s invalid) -> %s",
+            method,
+            m["n_success"],
+            m["n_grasps"],
+            m["n_invalid"],
+            report.out_dir / REPORT,
+        )
+    return report
+
+
+def _line(report: EvaluationReport, seconds: float) -> StageLine:
+    n = sum(m["n_grasps"] for m in report.summary["methods"].values())
+    rates = ", ".join(
+        f"{name} {100 * (m['success_rate'] or 0):.1f} %"
+        for name, m in report.summary["methods"].items()
+    )
+    cached = sum(t.cache_hit for t in report.tasks)
+    return StageLine("evaluate", seconds, f"{n} grasps", cached, len(report.failures), rates)
+
+
+def _status(ctx: StatusContext) -> StageStatus:
+    outcomes, summary = ctx.workdir / OUTCOMES, ctx.workdir / SUMMARY
+    if not (outcomes.is_file() and summary.is_file()):
+        return StageStatus("evaluate", "pending", pending=1, detail="no outcomes yet")
+    rows = pq.read_metadata(outcomes).num_rows
+    return StageStatus("evaluate", "done", done=1, detail=f"{rows} grasps evaluated")
+
+
+STAGE = Stage("evaluate", _run, _line, _status)

@@ -1,0 +1,90 @@
+"""``graspdata.evaluate``: the evaluate stage through the runner, for a trainer's own loop."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from graspdata.atomic import atomic_path
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+    from graspdata.evaluation.stage import EvaluationReport
+
+INPUTS_DIR = "inputs"
+
+
+def _as_path(predictions: Any, out_dir: Path, index: int) -> Path:
+    """A predictions file: a path as it is, a table (Arrow or pandas) written to ``out_dir``."""
+    if isinstance(predictions, str | Path):
+        return Path(predictions)
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = predictions if isinstance(predictions, pa.Table) else pa.Table.from_pandas(predictions)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    data = sink.getvalue().to_pybytes()
+    path = (
+        out_dir
+        / INPUTS_DIR
+        / f"predictions-{index}-{hashlib.sha256(data).hexdigest()[:16]}.parquet"
+    )
+    if not path.is_file():
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(data)
+    return path
+
+
+def evaluate(
+    predictions: str | Path | pa.Table | Sequence[str | Path | pa.Table],
+    objects: str | Path,
+    out: str | Path,
+    *,
+    methods: Sequence[str] | None = None,
+    workers: int | None = None,
+    executor: str = "local",
+    address: str | None = None,
+    show_progress: bool = False,
+    **settings: Any,
+) -> EvaluationReport:
+    """Evaluate generated grasps against a release or workdir's objects into ``out``.
+
+    ``predictions`` is one or more Parquet/npz/h5 paths or Arrow/pandas tables (one
+    method each, or a ``method`` column); ``settings`` are further ``[evaluate]`` fields
+    (``squeeze_margin_rad``, ``penetration``, …). Runs through the stage runner: the
+    local pool (or Ray with ``executor="ray"``), the lock and run log in ``out``, and
+    cached per (method, object), so calling it again with the same inputs simulates
+    nothing twice.
+    """
+    from graspdata.config import parse_config
+    from graspdata.pipeline import run_pipeline
+
+    out_dir = Path(out).resolve()
+    given = (
+        [predictions]
+        if not isinstance(predictions, Sequence) or isinstance(predictions, str | Path)
+        else list(predictions)
+    )
+    paths = [str(_as_path(p, out_dir, i).resolve()) for i, p in enumerate(given)]
+    section: dict[str, Any] = {"predictions": paths, "objects": str(Path(objects).resolve())}
+    if methods is not None:
+        section["methods"] = list(methods)
+    section.update(settings)
+    config = parse_config(
+        {"pipeline": {"name": "evaluate", "stages": ["evaluate"]}, "evaluate": section},
+        origin="graspdata.evaluate",
+    )
+    summary = run_pipeline(
+        config,
+        out_dir,
+        workers=workers,
+        executor_kind=executor,
+        show_progress=show_progress,
+        data_cards_dir=None,
+        address=address,
+    )
+    return summary.results["evaluate"]

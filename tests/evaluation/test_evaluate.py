@@ -1,0 +1,247 @@
+"""``graspdata evaluate``: generated grasps through the simulate protocol, judged by the physics."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import h5py
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+import graspdata
+from graspdata.cli.main import app
+from graspdata.evaluation.predictions import PredictionsError
+from graspdata.hands.spec import load_hand_spec
+from graspdata.release.reader import open_release
+from graspdata.sim import object_trials
+from graspdata.sim.object_trials import ObjectTrials
+from graspdata.trial_params import read_sim_params
+from tests.evaluation.conftest import SUCCESS_COLUMNS
+
+
+def _write(table: pa.Table, path):
+    pq.write_table(table, path)
+    return path
+
+
+def _with_column(table: pa.Table, name: str, values: list) -> pa.Table:
+    index = table.column_names.index(name)
+    return table.set_column(index, name, pa.array(values, pa.list_(pa.float64())))
+
+
+def test_the_releases_own_successes_succeed_again(release, successes, tmp_path):
+    """The settled grasps the sampler found, given back as predictions, mostly hold.
+
+    They are not all re-found: the derived pre-grasp (4 cm back, flexion opened) is not the
+    sampled one, so closing starts elsewhere and may settle on another grasp.
+    """
+    predictions = _write(successes.select(SUCCESS_COLUMNS), tmp_path / "own.parquet")
+    report = graspdata.evaluate(predictions, release, tmp_path / "out", workers=2)
+    rate = report.success_rate("own")
+    assert rate >= 0.6, rate
+    outcomes = pq.read_table(report.outcomes_path)
+    assert outcomes.num_rows == successes.num_rows
+    assert pc.all(outcomes.column("valid")).as_py()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())["methods"]["own"]
+    assert summary["n_success"] == round(rate * successes.num_rows)
+    assert summary["penetration_depth_cm"] is not None and summary["penetration_depth_cm"] >= 0
+    assert 0 < summary["diversity"]["joint_entropy_nats_mean"] <= math.log(100)
+    assert "| own |" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_an_open_hand_at_the_same_poses_holds_nothing(release, successes, tmp_path):
+    hand = load_hand_spec(open_release(release).hand_dir)
+    lower = hand.joint_limits_rad[0].tolist()
+    open_hand = _with_column(
+        successes.select(SUCCESS_COLUMNS), "joint_angles", [lower] * successes.num_rows
+    )
+    report = graspdata.evaluate(
+        _write(open_hand, tmp_path / "open.parquet"), release, tmp_path / "out", workers=2
+    )
+    assert report.success_rate("open") <= 0.05
+
+
+def test_wrist_noise_lowers_the_success_rate(release, successes, tmp_path):
+    rng = np.random.default_rng(0)
+    base = successes.select(SUCCESS_COLUMNS)
+    files = []
+    for noise_m in (0.0, 0.05):
+        moved = np.stack(base.column("wrist_translation").to_numpy(zero_copy_only=False))
+        moved = moved + rng.normal(0.0, noise_m, moved.shape)
+        table = _with_column(base, "wrist_translation", moved.tolist())
+        files.append(_write(table, tmp_path / f"noise_{int(noise_m * 1000)}mm.parquet"))
+    report = graspdata.evaluate(files, release, tmp_path / "out", workers=2)
+    exact, noisy = report.success_rate("noise_0mm"), report.success_rate("noise_50mm")
+    assert noisy < exact - 0.2, (exact, noisy)
+
+
+def test_bad_rows_are_named_and_the_others_run(release, successes, tmp_path):
+    hand = load_hand_spec(open_release(release).hand_dir)
+    lower, upper = hand.joint_limits_rad
+    good = successes.slice(0, 1).select(SUCCESS_COLUMNS).to_pylist()[0]
+    rows = {
+        "unknown object": {**good, "object_id": "no_such_object"},
+        "short theta": {**good, "joint_angles": good["joint_angles"][:5]},
+        "nan": {**good, "wrist_translation": [float("nan"), 0.0, 0.0]},
+        "bad quaternion": {**good, "wrist_quaternion_wxyz": [0.5, 0.0, 0.0, 0.0]},
+        "far outside": {**good, "joint_angles": [float(v) - 0.1 for v in lower]},
+        "near quaternion": {
+            **good,
+            "wrist_quaternion_wxyz": [v * 1.0005 for v in good["wrist_quaternion_wxyz"]],
+        },
+        "just outside": {**good, "joint_angles": [float(v) + 0.005 for v in upper]},
+    }
+    table = pa.Table.from_pylist(
+        [{**row, "label": label} for label, row in rows.items()],
+        schema=pa.schema(
+            [
+                ("object_id", pa.string()),
+                ("wrist_translation", pa.list_(pa.float64())),
+                ("wrist_quaternion_wxyz", pa.list_(pa.float64())),
+                ("joint_angles", pa.list_(pa.float64())),
+                ("label", pa.string()),
+            ]
+        ),
+    )
+    report = graspdata.evaluate(_write(table, tmp_path / "bad.parquet"), release, tmp_path / "o")
+    outcomes = {r["label"]: r for r in pq.read_table(report.outcomes_path).to_pylist()}
+    expected = {
+        "unknown object": "unknown object 'no_such_object'",
+        "short theta": "joint_angles: 5 values, expected 20",
+        "nan": "wrist_translation: NaN or Inf",
+        "bad quaternion": "wrist_quaternion_wxyz: norm 0.5, not within 1e-3 of 1",
+        "far outside": "outside the hand's limits",
+    }
+    for label, reason in expected.items():
+        row = outcomes[label]
+        assert (row["valid"], row["failure_reason"]) == (False, "invalid_grasp"), label
+        assert reason in row["invalid_reason"], (label, row["invalid_reason"])
+    for label in ("near quaternion", "just outside"):  # normalised / clipped, then simulated
+        assert outcomes[label]["valid"] and outcomes[label]["sim_steps"] > 0, label
+        assert outcomes[label]["failure_reason"] != "invalid_grasp"
+
+
+def test_a_file_without_the_required_columns_is_one_clear_error(release, tmp_path):
+    path = _write(pa.table({"object_id": ["a"], "pose": [[0.0]]}), tmp_path / "p.parquet")
+    with pytest.raises(PredictionsError, match=r"missing required columns \['wrist_translation'"):
+        graspdata.evaluate(path, release, tmp_path / "out")
+
+
+def test_a_rerun_simulates_nothing(release, successes, tmp_path, monkeypatch):
+    predictions = _write(successes.slice(0, 6).select(SUCCESS_COLUMNS), tmp_path / "p.parquet")
+    first = graspdata.evaluate(predictions, release, tmp_path / "out", workers=1)
+    monkeypatch.setattr(object_trials, "run_trial", lambda *a: pytest.fail("simulated again"))
+    again = graspdata.evaluate(predictions, release, tmp_path / "out", workers=1)
+    assert all(task.cache_hit for task in again.tasks)
+    assert again.summary["methods"] == first.summary["methods"]
+
+
+def test_npz_and_h5_predictions_give_the_parquet_outcomes(release, successes, tmp_path):
+    table = successes.slice(0, 5).select(SUCCESS_COLUMNS)
+    columns = {name: table.column(name).to_pylist() for name in SUCCESS_COLUMNS}
+    arrays = {k: np.asarray(v) if k != "object_id" else np.asarray(v) for k, v in columns.items()}
+    np.savez(tmp_path / "p.npz", **arrays)
+    with h5py.File(tmp_path / "p.h5", "w") as file:
+        for name, values in arrays.items():
+            file[name] = values.astype("S") if name == "object_id" else values
+    _write(table, tmp_path / "p.parquet")
+    report = graspdata.evaluate(
+        [tmp_path / "p.parquet", tmp_path / "p.npz", tmp_path / "p.h5"],
+        release,
+        tmp_path / "out",
+        methods=["parquet", "npz", "h5"],
+    )
+    outcomes = pq.read_table(report.outcomes_path).to_pylist()
+    by_method = {
+        m: [(r["success"], r["settled_joint_angles"]) for r in outcomes if r["method"] == m]
+        for m in ("parquet", "npz", "h5")
+    }
+    assert by_method["parquet"] == by_method["npz"] == by_method["h5"]
+
+
+def test_every_outcome_carries_what_re_simulates_it(release, successes, tmp_path):
+    """The recorded pre-grasp, target and seed, through the simulate stage's own code again."""
+    predictions = _write(successes.slice(0, 4).select(SUCCESS_COLUMNS), tmp_path / "p.parquet")
+    report = graspdata.evaluate(predictions, release, tmp_path / "out")
+    opened = open_release(release)
+    hand = load_hand_spec(opened.hand_dir)
+    params = read_sim_params(opened.trial_params_path.parent)
+    for row in pq.read_table(report.outcomes_path).to_pylist():
+        trials = ObjectTrials(hand, opened.object_dir(row["object_id"]), params)
+        result = trials.run(row)  # pregrasp_*, target_joint_angles and seed are its columns
+        assert result.success == row["success"]
+        settled = np.asarray(result.settled_theta_rad, np.float32).tolist()
+        assert settled == row["settled_joint_angles"]
+
+
+def test_extra_columns_are_kept_and_clashes_renamed(release, successes, tmp_path):
+    table = successes.slice(0, 3).select([*SUCCESS_COLUMNS, "grasp_id"])
+    table = table.append_column("success", pa.array([True] * 3))
+    report = graspdata.evaluate(_write(table, tmp_path / "p.parquet"), release, tmp_path / "o")
+    outcomes = pq.read_table(report.outcomes_path)
+    assert outcomes.column("grasp_id").to_pylist() == table.column("grasp_id").to_pylist()
+    assert outcomes.column("input_success").to_pylist() == [True] * 3
+    assert (
+        outcomes.column("wrist_translation").to_pylist()
+        == pc.cast(table.column("wrist_translation"), pa.list_(pa.float64())).to_pylist()
+    )
+
+
+def test_a_workdir_is_a_source_too(judged_run, successes, tmp_path):
+    workdir, release = judged_run
+    predictions = _write(successes.slice(0, 4).select(SUCCESS_COLUMNS), tmp_path / "p.parquet")
+    from_release = graspdata.evaluate(predictions, release, tmp_path / "a")
+    from_workdir = graspdata.evaluate(predictions, workdir, tmp_path / "b")
+    assert from_workdir.summary["protocol"]["source_kind"] == "workdir"
+    assert (
+        from_workdir.summary["protocol"]["params_sha256"]
+        == (from_release.summary["protocol"]["params_sha256"])
+    )
+    rows = [pq.read_table(r.outcomes_path).select(["success", "settled_joint_angles"]).to_pylist()
+            for r in (from_release, from_workdir)]  # fmt: skip
+    assert rows[0] == rows[1]
+
+
+def test_the_command_compares_methods_in_one_table(release, successes, tmp_path):
+    a = _write(successes.slice(0, 3).select(SUCCESS_COLUMNS), tmp_path / "a.parquet")
+    b = _write(successes.slice(3, 3).select(SUCCESS_COLUMNS), tmp_path / "b.parquet")
+    result = CliRunner().invoke(
+        app,
+        ["--quiet", "evaluate", str(a), "--compare", str(b), "--objects", str(release),
+         "--out", str(tmp_path / "out"), "-j", "1"],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "| a |" in result.output and "| b |" in result.output
+    missing = CliRunner().invoke(
+        app,
+        ["evaluate", str(tmp_path / "none.parquet"), "--objects", str(release),
+         "--out", str(tmp_path / "never")],
+    )  # fmt: skip
+    assert missing.exit_code == 2 and "no such file" in missing.output
+    assert not (tmp_path / "never").exists()
+
+
+def test_random_poses_near_the_object_rarely_hold(release, successes, tmp_path):
+    hand = load_hand_spec(open_release(release).hand_dir)
+    rng = np.random.default_rng(1)
+    n = 24
+    quats = rng.normal(size=(n, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    directions = rng.normal(size=(n, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    lower, upper = hand.joint_limits_rad
+    table = pa.table(
+        {
+            "object_id": successes.column("object_id").to_pylist()[:n],
+            "wrist_translation": (directions * rng.uniform(0.02, 0.12, (n, 1))).tolist(),
+            "wrist_quaternion_wxyz": quats.tolist(),
+            "joint_angles": rng.uniform(lower, upper, (n, len(lower))).tolist(),
+        }
+    )
+    report = graspdata.evaluate(_write(table, tmp_path / "random.parquet"), release, tmp_path / "o")
+    assert report.success_rate("random") <= 0.1
