@@ -25,16 +25,17 @@ def check_paths(root: Path, manifest: dict[str, Any], report: CheckReport) -> se
         if problem:
             report.add("manifest-paths", MANIFEST, f"{where}: {problem}")
             unsafe.add(relpath)
-    return {p for p in manifest.get("files", {}) if p not in unsafe}
+    files = manifest.get("files")
+    return {p for p in files if p not in unsafe} if isinstance(files, dict) else set()
 
 
 def check_listed_files(
     root: Path, manifest: dict[str, Any], safe: set[str], report: CheckReport
 ) -> None:
     """Listed files exist with the listed size and sha256; nothing else is there."""
-    files = manifest.get("files", {})
+    files = manifest.get("files") if isinstance(manifest.get("files"), dict) else {}
     for relpath in sorted(safe):
-        entry = files[relpath]
+        entry = files[relpath] if isinstance(files[relpath], dict) else {}
         path = root / relpath
         if not path.is_file():
             report.add("files-present", relpath, "listed in manifest.json but missing")

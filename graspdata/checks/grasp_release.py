@@ -21,7 +21,11 @@ from graspdata.checks.columns import arrow_schema_problems
 from graspdata.checks.report import CheckReport
 from graspdata.release import layout
 from graspdata.release.kinds import ReleaseKind
-from graspdata.release.manifest_model import GraspManifest, parse_grasp_manifest
+from graspdata.release.manifest_model import (
+    READABLE_MAJORS,
+    GraspManifest,
+    parse_grasp_manifest,
+)
 from graspdata.release.trials import trial_params_problems
 from graspdata.schemas import table_problems
 
@@ -243,4 +247,5 @@ RELEASE_KIND = ReleaseKind(
     content_checks=CONTENT_CHECKS,
     manifest_problems=_manifest_problems,
     check_content=_check_content,
+    readable_majors=READABLE_MAJORS,
 )

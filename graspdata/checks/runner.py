@@ -40,8 +40,10 @@ def _read(root: Path) -> tuple[Any, str | None]:
         return json.loads((root / MANIFEST).read_text()), None
     except FileNotFoundError:
         return None, "missing"
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        return None, f"not valid JSON ({error})"
+    except (ValueError, RecursionError) as error:  # not JSON, or nested beyond reason
+        return None, f"not valid JSON ({type(error).__name__}: {str(error)[:200]})"
+    except OSError as error:
+        return None, f"cannot be read ({error})"
 
 
 def check_release(path: Path) -> CheckReport:
@@ -64,6 +66,16 @@ def check_release(path: Path) -> CheckReport:
         for check, _ in report.checks[1:]:
             report.skip(check, "manifest.json is missing, not a JSON object or of no known kind")
         return report
+    version = str(manifest.get("format_version", ""))
+    major = version.split(".")[0]
+    if major.isdigit() and int(major) not in kind.readable_majors:
+        readable = ", ".join(f"{m}.x" for m in kind.readable_majors)
+        report.add(
+            "manifest-schema",
+            MANIFEST,
+            f"format_version {version} of a {kind.name} release "
+            f"cannot be read by this graspdata (reads {readable})",
+        )
     for problem in kind.manifest_problems(manifest):
         report.add("manifest-schema", MANIFEST, problem)
     safe: set[str] = set()

@@ -33,6 +33,7 @@ from graspdata.release.manifest_model import (
     SEMVER,
     Count,
     FileEntry,
+    Name,
     NonEmpty,
     ReleasePath,
     Sha256,
@@ -86,7 +87,7 @@ class CornellManifest(_Model):
     pipeline_config: dict[str, Any]
     pipeline_config_sha256: Sha256
     source: CornellSourceFacts
-    benchmarks: dict[NonEmpty, BenchmarkSummary]
+    benchmarks: dict[Name, BenchmarkSummary]
     layout: CornellLayout
     files: dict[ReleasePath, FileEntry]
 

@@ -50,21 +50,14 @@ class GraspRequest:
 def read_predictions(path: Path) -> pa.Table:
     """The predictions at ``path`` as one Arrow table (file order, then row order)."""
     path = Path(path)
-    if path.is_dir():
-        parts = sorted(path.rglob("*.parquet"))
-        if not parts:
-            raise PredictionsError(f"{path}: a folder without .parquet files")
-        table = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="default")
-    elif not path.is_file():
-        raise PredictionsError(f"{path}: no such file or folder")
-    elif path.suffix == ".parquet":
-        table = pq.read_table(path)
-    elif path.suffix == ".npz":
-        table = _npz_table(path)
-    elif path.suffix in (".h5", ".hdf5"):
-        table = _h5_table(path)
-    else:
-        raise PredictionsError(f"{path}: expected .parquet, a folder of them, .npz or .h5")
+    try:
+        table = _read(path)
+    except (pa.ArrowException, OSError, ValueError, TypeError) as error:
+        if isinstance(error, PredictionsError):
+            raise
+        raise PredictionsError(
+            f"{path}: cannot be read ({type(error).__name__}: {error})"
+        ) from None
     missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
     if missing:
         raise PredictionsError(
@@ -72,6 +65,43 @@ def read_predictions(path: Path) -> pa.Table:
             "schemas/predictions.schema.json"
         )
     return _normalized(table, path)
+
+
+def _read(path: Path) -> pa.Table:
+    if path.is_dir():
+        parts = sorted(path.rglob("*.parquet"))
+        if not parts:
+            raise PredictionsError(f"{path}: a folder without .parquet files")
+        return concat(
+            [
+                _normalized(pq.read_table(p), p) if _has_required(p) else pq.read_table(p)
+                for p in parts
+            ],
+            path,
+        )
+    if not path.is_file():
+        raise PredictionsError(f"{path}: no such file or folder")
+    if path.suffix == ".parquet":
+        return pq.read_table(path)
+    if path.suffix == ".npz":
+        return _npz_table(path)
+    if path.suffix in (".h5", ".hdf5"):
+        return _h5_table(path)
+    raise PredictionsError(f"{path}: expected .parquet, a folder of them, .npz or .h5")
+
+
+def _has_required(path: Path) -> bool:
+    return all(c in pq.read_schema(path).names for c in REQUIRED_COLUMNS)
+
+
+def concat(tables: Sequence[pa.Table], where: Path | str) -> pa.Table:
+    """Tables of one schema or of compatible ones (extra columns filled with null)."""
+    try:
+        return pa.concat_tables(tables, promote_options="permissive")
+    except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError) as error:
+        raise PredictionsError(
+            f"{where}: columns of different types cannot be merged: {error}"
+        ) from None
 
 
 _TYPES = {
@@ -132,18 +162,26 @@ def method_column(table: pa.Table, default: str) -> list[str]:
     return [default if m is None else str(m) for m in table.column("method").to_pylist()]
 
 
-def grasp_indices(table: pa.Table, methods: Sequence[str], objects: Sequence[str]) -> list[int]:
-    """Each row's ``grasp_index``, else its position among its method and object's rows."""
-    if "grasp_index" in table.column_names:
-        given = table.column("grasp_index").to_pylist()
-        if all(isinstance(v, int) for v in given):
-            return [int(v) for v in given]
-    counters: dict[tuple[str, str], int] = {}
-    indices = []
-    for key in zip(methods, objects, strict=True):
-        indices.append(counters.get(key, 0))
-        counters[key] = indices[-1] + 1
-    return indices
+def grasp_indices(
+    table: pa.Table, methods: Sequence[str], objects: Sequence[str], counters: dict
+) -> list[int | str]:
+    """Each row's ``grasp_index``, or why it has none.
+
+    Without the column a row's index is its position among the rows of its method and
+    object, counted over every file (``counters`` carries the count from file to file).
+    With it, a row whose index is missing, negative or not an integer gets a reason.
+    """
+    if "grasp_index" not in table.column_names:
+        indices: list[int | str] = []
+        for key in zip(methods, objects, strict=True):
+            indices.append(counters.get(key, 0))
+            counters[key] = int(indices[-1]) + 1
+        return indices
+    given = []
+    for value in table.column("grasp_index").to_pylist():
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= 0
+        given.append(int(value) if ok else f"grasp_index {value!r} is not a non-negative integer")
+    return given
 
 
 def _floats(value: object, length: int | None) -> np.ndarray | str:

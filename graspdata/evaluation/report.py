@@ -39,7 +39,8 @@ def joint_entropy(theta: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> li
         if len(theta) == 0 or upper[j] <= lower[j]:
             entropies.append(0.0)
             continue
-        counts, _ = np.histogram(theta[:, j], ENTROPY_BINS, range=(lower[j], upper[j]))
+        inside = np.clip(theta[:, j], lower[j], upper[j])  # as simulated (clipped on entry)
+        counts, _ = np.histogram(inside, ENTROPY_BINS, range=(lower[j], upper[j]))
         p = counts[counts > 0] / counts.sum()
         entropies.append(float(-(p * np.log(p)).sum()))
     return entropies

@@ -39,6 +39,7 @@ from graspdata.hands import HandSpec, get_hand
 from graspdata.hands.spec import load_hand_spec
 from graspdata.schemas import arrow_schema
 from graspdata.sim.object_trials import ObjectTrials, trial_row
+from graspdata.sim.stage import SIM_STAGE_VERSION
 from graspdata.tasks import run_tasks
 from graspdata.workdir import CACHE_KEY_METADATA, read_cache_key
 
@@ -157,7 +158,7 @@ def evaluate_object(job: ObjectEvaluationJob) -> ObjectEvaluation:
     )
 
 
-def _invalid_row(method: str, object_id: str, index: int, row: int, reason: str) -> dict:
+def _invalid_row(method: str, object_id: str, index: int | None, row: int, reason: str) -> dict:
     return {
         "method": method,
         "object_id": object_id,
@@ -174,7 +175,7 @@ def _invalid_row(method: str, object_id: str, index: int, row: int, reason: str)
 class PlannedEvaluation:
     """The input rows, the tasks to run and the invalid rows, before any trial."""
 
-    inputs: pa.Table  # every prediction row, files in order, with method/grasp_index/row
+    inputs: pa.Table  # every prediction row, files in order (the user's columns only)
     jobs: list[ObjectEvaluationJob]
     invalid: list[dict[str, Any]]
 
@@ -191,44 +192,54 @@ def plan_evaluation(
     rule: PregraspRule,
     penetration: bool,
 ) -> PlannedEvaluation:
-    """Check every row and group the valid ones into (method, object) tasks."""
+    """Check every row and group the valid ones into (method, object) tasks.
+
+    A grasp is known by (method, object, grasp_index): a second row with the same three
+    is invalid (its seed and record would collide with the first one's).
+    """
     hand = source.hand()
     lower, upper = hand.joint_limits_rad
     known = set(source.object_dirs)
     groups: dict[tuple[str, str], list[preds.GraspRequest]] = {}
     invalid: list[dict[str, Any]] = []
-    inputs = []
+    first_row: dict[tuple[str, str, int], int] = {}
+    counters: dict[tuple[str, str], int] = {}
     offset = 0
     for table, default_method in tables:
         methods = preds.method_column(table, default_method)
         objects = preds.object_ids(table)
-        indices = preds.grasp_indices(table, methods, objects)
+        indices = preds.grasp_indices(table, methods, objects, counters)
         for i in range(table.num_rows):
-            row = offset + i
+            row, method, object_id, index = offset + i, methods[i], objects[i], indices[i]
             checked, reason = preds.check_row(preds.row_values(table, i), known, lower, upper)
+            if checked is not None and isinstance(index, str):
+                checked, reason = None, index
+            if checked is not None and (method, object_id, index) in first_row:
+                first = first_row[(method, object_id, index)]
+                checked, reason = None, f"duplicate grasp_index {index} (first at row {first})"
             if checked is None:
-                invalid.append(_invalid_row(methods[i], objects[i], indices[i], row, str(reason)))
+                number = index if isinstance(index, int) else None
+                invalid.append(_invalid_row(method, object_id, number, row, str(reason)))
                 continue
+            first_row[(method, object_id, index)] = row
             translation, quaternion, theta = checked
-            groups.setdefault((methods[i], objects[i]), []).append(
+            groups.setdefault((method, object_id), []).append(
                 preds.GraspRequest(
                     row,
-                    methods[i],
-                    objects[i],
-                    indices[i],
+                    method,
+                    object_id,
+                    int(index),
                     tuple(float(v) for v in translation),
                     tuple(float(v) for v in quaternion),
                     tuple(float(v) for v in theta),
                 )
             )
-        inputs.append(
-            table.append_column("_method", pa.array(methods))
-            .append_column("_grasp_index", pa.array(indices, pa.int64()))
-            .append_column("_row", pa.array(range(offset, offset + table.num_rows), pa.int64()))
-        )
         offset += table.num_rows
+    if offset == 0:
+        raise preds.PredictionsError("the predictions hold no rows: nothing to evaluate")
     common = {
         "version": EVALUATION_VERSION,
+        "trial_version": SIM_STAGE_VERSION,
         "source": source.identity,
         "params_sha256": source.params.params_hash(),
         "hand_sha256": hand.model_sha256,
@@ -238,8 +249,8 @@ def plan_evaluation(
     }
     jobs = []
     for (method, object_id), requests in groups.items():
-        key = sha256_json({**common, "method": method, "object_id": object_id,
-                           "grasps": [_request_json(r) for r in requests]})  # fmt: skip
+        grasps = [_request_json(r) for r in requests]
+        key = sha256_json({**common, "method": method, "object_id": object_id, "grasps": grasps})
         jobs.append(
             ObjectEvaluationJob(
                 method,
@@ -255,13 +266,13 @@ def plan_evaluation(
                 key,
             )
         )
-    merged = pa.concat_tables(inputs, promote_options="default") if inputs else pa.table({})
+    merged = preds.concat([t for t, _ in tables], "the predictions")
     return PlannedEvaluation(merged, jobs, invalid)
 
 
 def _request_json(request: preds.GraspRequest) -> list[Any]:
+    """What a grasp's trial depends on: its identity and values, not its row."""
     return [
-        request.row,
         request.grasp_index,
         list(request.wrist_translation_m),
         list(request.wrist_quaternion_wxyz),
@@ -303,20 +314,33 @@ def run_planned(
 
 
 def merge_outcomes(plan: PlannedEvaluation, out_dir: Path) -> pa.Table:
-    """Every input row with its outcome, in input order (the prediction's columns first)."""
+    """Every input row with its outcome, in input order (the prediction's columns first).
+
+    A shard's rows are its job's requests in order; their ``row`` is taken from this
+    plan, so a cached shard serves the same grasps at other rows of the predictions.
+    """
     schema = arrow_schema(OUTCOME_SCHEMA)
-    parts = [pq.read_table(job.shard) for job in plan.jobs if job.shard.is_file()]
+    parts = []
+    for job in plan.jobs:
+        shard = pq.read_table(job.shard).cast(schema)
+        rows = pa.array([r.row for r in job.requests], pa.int64())
+        parts.append(shard.set_column(schema.get_field_index("row"), schema.field("row"), rows))
     parts.append(pa.Table.from_pylist(plan.invalid, schema=schema))
-    outcomes = pa.concat_tables([p.cast(schema) for p in parts]).sort_by("row")
-    inputs = plan.inputs.sort_by("_row")
-    if inputs.column("_row").to_pylist() != outcomes.column("row").to_pylist():
+    outcomes = pa.concat_tables(parts).sort_by("row")
+    if outcomes.column("row").to_pylist() != list(range(plan.inputs.num_rows)):
         raise RuntimeError(f"{out_dir}: an evaluation task did not finish; rerun to resume")
-    own = {"method", "grasp_index", "object_id", "_method", "_grasp_index", "_row"}
+    own = {"method", "grasp_index", "object_id"}
     columns, names = [], []
-    for name in inputs.column_names:
-        if name not in own:
-            columns.append(inputs.column(name))
-            names.append(f"input_{name}" if name in schema.names else name)
+    taken = set(schema.names)
+    for name in plan.inputs.column_names:
+        if name in own:
+            continue
+        renamed = name
+        while renamed in taken:  # a prediction column named like an outcome column
+            renamed = f"input_{renamed}"
+        taken.add(renamed)
+        columns.append(plan.inputs.column(name))
+        names.append(renamed)
     merged = pa.table(columns + outcomes.columns, names=names + outcomes.column_names)
     with atomic_path(Path(out_dir) / OUTCOMES) as tmp:
         pq.write_table(merged, tmp, compression="zstd")

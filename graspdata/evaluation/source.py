@@ -18,7 +18,7 @@ from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
 from graspdata.hands.spec import load_hand_spec
 from graspdata.objects.table import read_records, table_path
 from graspdata.release import layout
-from graspdata.release.reader import open_release
+from graspdata.release.reader import ReleaseFormatError, open_release
 from graspdata.trial_params import SimParams, read_sim_params
 from graspdata.workdir import RESOLVED_CONFIG, objects_dir, trials_dir
 
@@ -47,10 +47,15 @@ class ObjectSource:
 def open_source(path: Path) -> ObjectSource:
     """The source at ``path``: a release (a folder with ``manifest.json``) or a workdir."""
     path = Path(path).resolve()
-    if (path / layout.MANIFEST).is_file():
-        return _release_source(path)
-    if table_path(path).is_file():
-        return _workdir_source(path)
+    try:
+        if (path / layout.MANIFEST).is_file():
+            return _release_source(path)
+        if table_path(path).is_file():
+            return _workdir_source(path)
+    except (ReleaseFormatError, KeyError, TypeError, ValueError, OSError) as error:
+        if isinstance(error, SourceError):
+            raise
+        raise SourceError(f"{path}: cannot be used ({type(error).__name__}: {error})") from None
     raise SourceError(f"{path}: neither a release (manifest.json) nor a workdir (objects/)")
 
 

@@ -50,6 +50,11 @@ class ReleaseKind:
     content_checks: tuple[tuple[str, str], ...]
     manifest_problems: Callable[[dict[str, Any]], list[str]]
     check_content: Callable[[Path, dict[str, Any], CheckReport], None]
+    readable_majors: tuple[int, ...] = ()  # default: the major of ``format_version``
+
+    def __post_init__(self) -> None:
+        if not self.readable_majors:
+            object.__setattr__(self, "readable_majors", (int(self.format_version.split(".")[0]),))
 
 
 def kind_name(manifest: Any) -> str | None:

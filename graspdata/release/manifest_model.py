@@ -38,6 +38,8 @@ READABLE_MAJORS = (2, 3)
 Sha256 = Annotated[str, Field(pattern=SHA256)]
 NonEmpty = Annotated[str, Field(min_length=1)]
 Count = Annotated[int, Field(ge=0)]
+# an object id or a benchmark name: one path segment, so a folder named by it stays inside
+Name = Annotated[str, Field(pattern=NAME)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
 ReleasePath = Annotated[
     str,
@@ -50,7 +52,9 @@ ReleasePath = Annotated[
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, regex_engine="python-re")
+    # strict: what the JSON Schema rejects ("yes" for a boolean, "10" for a count) the
+    # model rejects too; only an integer is still accepted where a number is asked
+    model_config = ConfigDict(extra="forbid", frozen=True, regex_engine="python-re", strict=True)
 
 
 class Software(_Model):
@@ -205,7 +209,7 @@ class GraspManifest(_Model):
     order: Order
     counts: Counts
     experience_order: Annotated[
-        list[NonEmpty], Field(description="object_ids of the kept objects, e_1 ... e_n.")
+        list[Name], Field(description="object_ids of the kept objects, e_1 ... e_n.")
     ]
     layout: Layout
     files: Annotated[

@@ -30,14 +30,26 @@ def path_problem(root: Path, relpath: str) -> str | None:
 
 
 def manifest_paths(manifest: dict[str, Any]) -> list[tuple[str, str]]:
-    """Every path the manifest names, as (where in the manifest, path)."""
-    named: list[tuple[str, str]] = [(f"files[{p!r}]", p) for p in manifest.get("files", {})]
-    layout = manifest.get("layout", {})
-    for key, value in layout.items():
+    """Every path the manifest names, as (where in the manifest, path).
+
+    Tolerates any shape (a section that is null, a list where a mapping belongs): a
+    malformed manifest is reported by its schema check, and its paths are still checked
+    as far as they can be found.
+    """
+    files = manifest.get("files")
+    named: list[tuple[str, Any]] = (
+        [(f"files[{p!r}]", p) for p in files] if isinstance(files, dict) else []
+    )
+    layout = manifest.get("layout")
+    for key, value in layout.items() if isinstance(layout, dict) else ():
         for path in value if isinstance(value, list) else [value]:
             named.append((f"layout.{key}", path))
-    if "mjcf" in manifest.get("hand", {}):
-        named.append(("hand.mjcf", manifest["hand"]["mjcf"]))
-    if "trial_params" in manifest.get("simulation", {}):
-        named.append(("simulation.trial_params", manifest["simulation"]["trial_params"]))
+    for section, key in (
+        ("hand", "mjcf"),
+        ("hand", "tactile_mjcf"),
+        ("simulation", "trial_params"),
+    ):
+        block = manifest.get(section)
+        if isinstance(block, dict) and key in block:
+            named.append((f"{section}.{key}", block[key]))
     return [(where, p) for where, p in named if isinstance(p, str)]

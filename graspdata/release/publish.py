@@ -118,9 +118,14 @@ def _publish_or_confirm(staged: Path, target: Path, verify: bool, hint: str) -> 
         return True
     if verify:
         _verify(staged, target)
-    if target.exists():  # published by someone else while this one was checked
-        raise ReleaseExistsError(f"{target}: already exists; published versions are immutable")
-    os.rename(staged, target)
+    try:
+        if target.exists():  # published by another run while this one was checked
+            raise FileExistsError(target)
+        os.rename(staged, target)
+    except OSError:  # the other run won the race: identical content is still a success
+        if not target.exists():
+            raise
+        return _publish_or_confirm(staged, target, verify=False, hint=hint)
     return False
 
 

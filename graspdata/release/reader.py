@@ -124,7 +124,7 @@ class Release:
         manifest, data = read_manifest(root)
         _check_paths(root, manifest)
         _check_read_files(root, manifest, verify_hashes)
-        objects = pq.read_table(root / manifest.layout.objects)
+        objects = _read_table(root / manifest.layout.objects)
         _check_objects(root, manifest, objects)
         _check_null_items(root, manifest, objects)
         return cls(root, manifest, objects, sha256_bytes(data))
@@ -252,8 +252,10 @@ def read_manifest_json(root: Path) -> tuple[Any, bytes]:
         return json.loads(data), data
     except FileNotFoundError:
         raise ReleaseFormatError(f"{path}: missing; is {root} a release folder?") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise ReleaseFormatError(f"{path}: not valid JSON ({error})") from None
+    except (ValueError, RecursionError) as error:  # not JSON, or nested beyond reason
+        raise ReleaseFormatError(f"{path}: not valid JSON ({type(error).__name__})") from None
+    except OSError as error:
+        raise ReleaseFormatError(f"{path}: cannot be read ({error})") from None
 
 
 def read_manifest(root: Path) -> tuple[GraspManifest, bytes]:
@@ -272,6 +274,20 @@ def read_manifest(root: Path) -> tuple[GraspManifest, bytes]:
         shown = "; ".join(problems[:3]) + (f" (+{len(problems) - 3} more)" if problems[3:] else "")
         raise ReleaseFormatError(f"{path}: breaks schemas/manifest.schema.json: {shown}")
     return manifest, data
+
+
+def _read_table(path: Path) -> pa.Table:
+    try:
+        return pq.read_table(path)
+    except (pa.ArrowException, OSError) as error:
+        raise ReleaseFormatError(f"{path}: not a readable Parquet table ({error})") from None
+
+
+def _row_groups(path: Path) -> int:
+    try:
+        return pq.ParquetFile(path).metadata.num_row_groups
+    except (pa.ArrowException, OSError) as error:
+        raise ReleaseFormatError(f"{path}: not a readable Parquet file ({error})") from None
 
 
 def _check_paths(root: Path, manifest: GraspManifest) -> None:
@@ -314,7 +330,8 @@ def _check_objects(root: Path, manifest: GraspManifest, objects: pa.Table) -> No
         raise ReleaseFormatError(
             f"{path}: rows do not start with the manifest's experience_order objects"
         )
-    parts = set(manifest.layout.grasps)
+    groups_of = {part: _row_groups(root / part) for part in manifest.layout.grasps}
+    parts = set(groups_of)
     for index, row in enumerate(kept):
         where = f"{path}: {row['object_id']}"
         if row["experience_index"] != index:
@@ -327,10 +344,16 @@ def _check_objects(root: Path, manifest: GraspManifest, objects: pa.Table) -> No
             )
         for split in layout.SPLITS:
             size, group = row[f"n_{split}"], row[layout.ROW_GROUP_COLUMNS[split]]
-            if size is None or (group is None) != (size == 0):
+            column = layout.ROW_GROUP_COLUMNS[split]
+            if size is None or size < 0 or (group is None) != (size == 0):
                 raise ReleaseFormatError(
-                    f"{where}: {split} has {size} grasps but {layout.ROW_GROUP_COLUMNS[split]} "
-                    f"is {group} (a row group exactly when the split has grasps)"
+                    f"{where}: {split} has {size} grasps but {column} is {group} "
+                    "(a row group exactly when the split has grasps)"
+                )
+            if group is not None and not 0 <= group < groups_of[row["grasps_file"]]:
+                raise ReleaseFormatError(
+                    f"{where}: {column} {group} is not a row group of {row['grasps_file']} "
+                    f"({groups_of[row['grasps_file']]} row groups)"
                 )
 
 
@@ -344,6 +367,9 @@ def _check_null_items(root: Path, manifest: GraspManifest, objects: pa.Table) ->
                 object_id = objects.column("object_id")[row].as_py()
                 raise ReleaseFormatError(f"{path}: object {object_id}: {name} has a null item")
     for relpath in manifest.layout.grasps:
-        problem = part_null_item(root / relpath)
+        try:
+            problem = part_null_item(root / relpath)
+        except (pa.ArrowException, OSError) as error:
+            problem = f"not a readable Parquet file ({error})"
         if problem:
             raise ReleaseFormatError(f"{root / relpath}: {problem}")

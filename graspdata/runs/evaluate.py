@@ -71,6 +71,13 @@ def evaluate(
     )
     paths = [str(_as_path(p, out_dir, i).resolve()) for i, p in enumerate(given)]
     section: dict[str, Any] = {"predictions": paths, "objects": str(Path(objects).resolve())}
+    if methods is None and not all(isinstance(p, str | Path) for p in given):
+        # a table has no file name: "predictions" (or "predictions_<i>"), not its hash
+        methods = [
+            Path(p).stem if isinstance(p, str | Path) else
+            ("predictions" if len(given) == 1 else f"predictions_{i}")
+            for i, p in enumerate(given)
+        ]  # fmt: skip
     if methods is not None:
         section["methods"] = list(methods)
     section.update(settings)

@@ -116,6 +116,14 @@ def _bump_summary(manifest: dict) -> None:
     manifest["benchmarks"][BENCHMARK]["val"] += 1
 
 
+def _future_format(manifest: dict) -> None:
+    manifest["format_version"] = "9.0.0"
+
+
+def _climbing_name(manifest: dict) -> None:
+    manifest["benchmarks"]["../../outside"] = manifest["benchmarks"].pop(BENCHMARK)
+
+
 def _drop_benchmark(root: Path) -> None:
     shutil.rmtree(root / "benchmarks" / BENCHMARK)
     save_manifest(root, load_manifest(root))

@@ -245,3 +245,74 @@ def test_random_poses_near_the_object_rarely_hold(release, successes, tmp_path):
     )
     report = graspdata.evaluate(_write(table, tmp_path / "random.parquet"), release, tmp_path / "o")
     assert report.success_rate("random") <= 0.1
+
+
+def test_awkward_tables_still_evaluate(release, successes, tmp_path):
+    """Internal-looking names, a clash with an already-renamed column, mixed extra types."""
+    base = successes.slice(0, 2).select(SUCCESS_COLUMNS)
+    first = (
+        base.append_column("_row", pa.array([7, 8]))
+        .append_column("success", pa.array([True, False]))
+        .append_column("input_success", pa.array([1, 2]))
+        .append_column("score", pa.array([0.5, 0.25], pa.float32()))
+    )
+    second = base.append_column("score", pa.array([1.5, 2.5], pa.float64()))
+    report = graspdata.evaluate(
+        [_write(first, tmp_path / "a.parquet"), _write(second, tmp_path / "b.parquet")],
+        release,
+        tmp_path / "out",
+        methods=["same", "same"],
+    )
+    outcomes = pq.read_table(report.outcomes_path)
+    assert outcomes.column("_row").to_pylist() == [7, 8, None, None]
+    assert outcomes.column("input_success").to_pylist() == [True, False, None, None]
+    assert outcomes.column("input_input_success").to_pylist() == [1, 2, None, None]
+    # one method over two files: indices continue, so no two grasps share an identity
+    indices = outcomes.column("grasp_index").to_pylist()
+    keys = list(zip(outcomes.column("object_id").to_pylist(), indices, strict=True))
+    assert len(set(keys)) == 4 and all(outcomes.column("valid").to_pylist())
+
+
+def test_given_grasp_indices_are_checked(release, successes, tmp_path):
+    table = successes.slice(0, 4).select(SUCCESS_COLUMNS)
+    same_object = [table.column("object_id")[0].as_py()] * 4
+    table = table.set_column(0, "object_id", pa.array(same_object))
+    table = table.append_column("grasp_index", pa.array([3, None, -1, 3], pa.int64()))
+    report = graspdata.evaluate(_write(table, tmp_path / "p.parquet"), release, tmp_path / "o")
+    rows = pq.read_table(report.outcomes_path).to_pylist()
+    assert rows[0]["valid"]
+    assert "grasp_index None" in rows[1]["invalid_reason"]
+    assert "grasp_index -1" in rows[2]["invalid_reason"]
+    assert rows[3]["invalid_reason"] == "duplicate grasp_index 3 (first at row 0)"
+
+
+def test_the_cache_does_not_depend_on_row_positions(release, successes, tmp_path, monkeypatch):
+    table = successes.slice(0, 3).select(SUCCESS_COLUMNS)
+    first = graspdata.evaluate(table, release, tmp_path / "out", workers=1)
+    assert first.methods == ["predictions"]  # a table's method is not its content hash
+    columns = ["success", "settled_joint_angles"]
+    before = pq.read_table(first.outcomes_path).select(columns).to_pylist()
+    bad = pa.table(
+        {
+            "object_id": ["unknown"],
+            "wrist_translation": [[0.0, 0.0, 0.0]],
+            "wrist_quaternion_wxyz": [[1.0, 0.0, 0.0, 0.0]],
+            "joint_angles": [[0.0]],
+        }
+    ).cast(table.schema)
+    monkeypatch.setattr(object_trials, "run_trial", lambda *a: pytest.fail("simulated again"))
+    again = graspdata.evaluate(pa.concat_tables([bad, table]), release, tmp_path / "out")
+    assert all(task.cache_hit for task in again.tasks)
+    rows = pq.read_table(again.outcomes_path).to_pylist()
+    assert [r["row"] for r in rows] == [0, 1, 2, 3] and not rows[0]["valid"]
+    assert pq.read_table(again.outcomes_path).slice(1).select(columns).to_pylist() == before
+
+
+def test_unreadable_or_empty_predictions_are_one_clear_error(release, successes, tmp_path):
+    corrupt = tmp_path / "corrupt.parquet"
+    corrupt.write_bytes(b"PAR1 not really")
+    with pytest.raises(PredictionsError, match="corrupt.parquet: cannot be read"):
+        graspdata.evaluate(corrupt, release, tmp_path / "a")
+    empty = _write(successes.slice(0, 0).select(SUCCESS_COLUMNS), tmp_path / "empty.parquet")
+    with pytest.raises(PredictionsError, match="no rows"):
+        graspdata.evaluate(empty, release, tmp_path / "b")
