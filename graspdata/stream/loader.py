@@ -8,8 +8,10 @@ arguments that keep the stream's guarantees: ``batch_size=None`` for a batched
 stream; ``batch_size=loader_batch_size`` and ``collate_grasps`` for a per-sample one.
 Workers send batches as numpy arrays, which travel inside the message, and the loader
 makes them tensors here: cheaper than a shared-memory segment per tensor for batches
-of tens of kB. Persistent workers are refused: their stream copies would not see a
-new epoch or a loaded state.
+of tens of kB. With ``persistent_workers=True`` the workers outlive the epoch: the
+stream then keeps its epoch and resume point in shared memory (``share_progress``), so
+``set_epoch`` and ``load_state_dict`` reach the workers' copies, and each epoch is
+exact-once and resumable as without them.
 """
 
 from __future__ import annotations
@@ -29,8 +31,8 @@ class StreamLoader(DataLoader):
     """``DataLoader(stream, ...)`` with ``state_dict``/``load_state_dict``."""
 
     def __init__(self, stream: ExperienceStream, num_workers: int = 0, **kwargs: Any) -> None:
-        if kwargs.get("persistent_workers"):
-            raise ValueError("persistent workers would keep a stale epoch and resume point")
+        if kwargs.get("persistent_workers") and num_workers > 0:
+            stream.share_progress()  # before the workers copy the stream
         for fixed in ("batch_size", "shuffle", "sampler", "batch_sampler", "collate_fn"):
             if fixed in kwargs:
                 raise ValueError(f"{fixed} is set by the stream, not the loader")

@@ -140,6 +140,9 @@ class ExperienceStream(IterableDataset):
         # Set by StreamLoader while it starts workers: batches cross the process boundary
         # as numpy arrays (pickled inline) and become tensors in the trainer's process.
         self._numpy_batches = False
+        # Epoch and resume point in shared memory once a loader keeps its workers
+        # (``share_progress``): a persistent worker's copy reads them at each new epoch.
+        self._progress: torch.Tensor | None = None
         self.partition(0, 1)  # validates block size, rank and world size now
 
     # -- sizes ---------------------------------------------------------------------
@@ -186,6 +189,23 @@ class ExperienceStream(IterableDataset):
         self.epoch = epoch
         self._skip = 0
         self._consumed = 0
+        self._publish_progress()
+
+    def share_progress(self) -> None:
+        """Keep the epoch and resume point in shared memory, for persistent workers.
+
+        Their copies of the stream live across epochs; ``set_epoch`` and
+        ``load_state_dict`` write here, and every worker reads it when its next epoch
+        begins. Call before the workers start (``StreamLoader`` does).
+        """
+        if self._progress is None:
+            self._progress = torch.zeros(2, dtype=torch.int64).share_memory_()
+        self._publish_progress()
+
+    def _publish_progress(self) -> None:
+        progress = getattr(self, "_progress", None)
+        if progress is not None:
+            progress[0], progress[1] = self.epoch, self._skip
 
     def state_dict(self, samples_consumed: int | None = None) -> dict[str, Any]:
         """Where this rank stands: configuration, epoch and samples consumed so far.
@@ -228,12 +248,15 @@ class ExperienceStream(IterableDataset):
         if not 0 <= consumed <= length:
             raise ValueError(f"saved progress {consumed} outside this rank's {length} samples")
         self._skip = self._consumed = consumed
+        self._publish_progress()
 
     # -- iteration -------------------------------------------------------------------
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
         info = get_worker_info()
         worker, num_workers = (0, 1) if info is None else (info.id, info.num_workers)
+        if info is not None and self._progress is not None:  # a persistent worker's copy
+            self.epoch, self._skip = int(self._progress[0]), int(self._progress[1])
         self._consumed = self._skip
         for arrays in self._batches(self.partition(worker, num_workers)):
             if self.batch_size is not None:

@@ -271,7 +271,59 @@ def test_invalid_streams_are_rejected(release):
         ExperienceStream(release, batch_size=4, loader_batch_size=4)
     with pytest.raises(ValueError, match="rank"):
         ExperienceStream(release, rank=2, world_size=2)
-    with pytest.raises(ValueError, match="persistent"):
-        StreamLoader(ExperienceStream(release), num_workers=1, persistent_workers=True)
     with pytest.raises(ValueError, match="set by the stream"):
         StreamLoader(ExperienceStream(release), batch_size=3)
+
+
+def test_persistent_workers_follow_the_epochs_and_resume(release):
+    """Workers that outlive an epoch see set_epoch and load_state_dict (real processes)."""
+
+    def stream():
+        return ExperienceStream(release, batch_size=5, seed=4)
+
+    def epoch_ids(epoch: int) -> list[str]:
+        reference_stream = stream()
+        reference_stream.set_epoch(epoch)
+        return ids_of(reference_stream)
+
+    loader = StreamLoader(stream(), num_workers=2, persistent_workers=True)
+    for epoch in (0, 1, 2):
+        loader.stream.set_epoch(epoch)
+        assert ids_of(loader) == epoch_ids(epoch), epoch
+    assert epoch_ids(1) != epoch_ids(2)  # epochs really differ, so the test can fail
+    loader.stream.set_epoch(3)
+    head = []
+    for index, batch in enumerate(loader):
+        head += batch["grasp_id"].tolist()
+        if index == 2:
+            state = loader.state_dict()
+            break
+    resumed = StreamLoader(stream(), num_workers=2, persistent_workers=True)
+    resumed.load_state_dict(state)
+    assert head + ids_of(resumed) == epoch_ids(3)
+    loader.load_state_dict(state)  # the same persistent workers, sent back mid-epoch
+    assert head + ids_of(loader) == epoch_ids(3)
+
+
+def test_persistent_workers_of_two_ranks_share_each_epoch_exactly_once(release):
+    everything = sorted(i for ids in reference(release).values() for i in ids)
+    loaders = [
+        StreamLoader(
+            ExperienceStream(release, batch_size=4, seed=6, rank=rank, world_size=2),
+            num_workers=2,
+            persistent_workers=True,
+        )
+        for rank in (0, 1)
+    ]
+    for epoch in (0, 1):
+        seen = []
+        for loader in loaders:
+            loader.stream.set_epoch(epoch)
+            fresh = ExperienceStream(
+                release, batch_size=4, seed=6, rank=loader.stream.rank, world_size=2
+            )
+            fresh.set_epoch(epoch)
+            ids = ids_of(loader)
+            assert ids == ids_of(fresh)
+            seen += ids
+        assert sorted(seen) == everything
