@@ -52,7 +52,7 @@ from graspdata.evaluation.run import (  # noqa: E402
     plan_evaluation,
 )
 from graspdata.evaluation.source import open_source  # noqa: E402
-from graspdata.evaluation.stage import rule_of  # noqa: E402
+from graspdata.evaluation.stage import rule_for  # noqa: E402
 from graspdata.hands import get_hand  # noqa: E402
 from graspdata.sim.object_trials import ObjectTrials  # noqa: E402
 from graspdata.trial_params import SimParams, trial_params_payload  # noqa: E402
@@ -133,7 +133,9 @@ def main() -> None:
             out = root / f"eval-{repeat}"
             start = time.process_time()
             table = preds.read_predictions(predictions)
-            plan = plan_evaluation([(table, "generated")], source, out, rule_of(settings), True)
+            plan = plan_evaluation(
+                [(table, "generated")], source, out, rule_for(settings, params), True
+            )
             for job in plan.jobs:
                 evaluate_object(job)
             outcomes = merge_outcomes(plan, out)

@@ -479,8 +479,12 @@ class EvaluateStageConfig(StrictModel):
         min_length=1,
         description="a name per predictions file (default: its method column or file name)",
     )
-    backoff_m: float = Field(
-        0.04, gt=0.0, le=0.2, description="pre-grasp back-off along the palm normal"
+    backoff_m: float | None = Field(
+        None,
+        gt=0.0,
+        le=0.2,
+        description="pre-grasp back-off along the palm normal; default: the source's trial "
+        "approach distance, so the sweep ends at the generated pose",
     )
     open_fraction: float = Field(
         0.06, ge=0.0, le=0.5, description="flexion joints opened to this share of their range"

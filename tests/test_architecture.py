@@ -93,7 +93,8 @@ def _cycle_from(graph: dict[str, set[str]], start: str) -> list[str] | None:
 
 
 def test_every_module_has_a_floor():
-    assert [m for m in import_graph() if floor(m) is None] == []
+    packages = {m.split(".")[1] if "." in m else "__init__" for m in import_graph()}
+    assert sorted(packages - set(FLOORS)) == []
 
 
 def test_there_is_no_import_cycle():

@@ -5,8 +5,9 @@ wants a pre-grasp and a closing target (``graspdata.sim.trial.TrialInput``). The
 for any hand (the joints' closing directions come from its kinematics,
 ``graspdata.hands.opening``):
 
-- **wrist**: the generated pose backed off along the palm normal by the trial's
-  ``approach_distance_m`` (4 cm, also the sampler's ``approach_offset_m``). The trial's
+- **wrist**: the generated pose backed off along the palm normal by the source's trial
+  ``approach_distance_m`` (4 cm by default, also the sampler's ``approach_offset_m``;
+  ``[evaluate] backoff_m`` overrides it). The trial's
   sweep then moves the hand forward at most that far, so it ends at the generated pose,
   or ``approach_clearance_m`` short of first contact when the opened hand touches earlier;
 - **pre-grasp θ**: every flexion joint opened to ``open_fraction`` (6 %, the middle of the
@@ -44,11 +45,14 @@ from graspdata.sim.trial import TrialInput, pregrasp_penetration
 
 @dataclass(frozen=True)
 class PregraspRule:
-    """The numbers of the derivation (recorded with every evaluation)."""
+    """The numbers of the derivation (recorded with every evaluation).
 
-    backoff_m: float = 0.04
-    open_fraction: float = 0.06
-    squeeze_margin_rad: float = 0.2
+    Built from the ``[evaluate]`` settings by ``rule_for``; their defaults live there.
+    """
+
+    backoff_m: float
+    open_fraction: float
+    squeeze_margin_rad: float
 
     def describe(self) -> dict[str, float]:
         return asdict(self)

@@ -137,6 +137,11 @@ def _table_rows(metrics: dict[str, dict[str, Any]]) -> list[tuple[Any, ...]]:
 HEADER = ["method", "depth (cm) ↓", "volume (cm³) ↓", "SR (%) ↑", "grasps"]
 
 
+def methods_table(summary: dict[str, Any]) -> str:
+    """Seed 000's table: one row per method, over all objects (Markdown)."""
+    return markdown_table(HEADER, _table_rows(summary["methods"]))
+
+
 def render_report(summary: dict[str, Any]) -> str:
     """``report.md``: seed 000's table for all methods, then per set, object and reason."""
     methods = summary["methods"]
@@ -150,7 +155,7 @@ def render_report(summary: dict[str, Any]) -> str:
         "",
         "## All objects",
         "",
-        markdown_table(HEADER, _table_rows(methods)),
+        methods_table(summary),
         "",
     ]
     sets = sorted({s for m in methods.values() for s in m["by_set"]})
@@ -214,7 +219,8 @@ def write_plots(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> N
         np.arange(len(objects)) + 0.4 - width / 2, objects, rotation=60, ha="right", fontsize=6
     )
     axes.set_ylabel("success rate (%)")
-    axes.legend(fontsize=7)
+    if methods:
+        axes.legend(fontsize=7)
     figure.tight_layout()
     save_png(figure, Path(out_dir) / PLOTS["success_by_object"])
     figure = Figure(figsize=(5, 3))
@@ -230,7 +236,8 @@ def write_plots(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> N
             axes.hist(depths, bins=30, alpha=0.6, label=name)
     axes.set_xlabel("penetration depth (cm)")
     axes.set_ylabel("grasps")
-    axes.legend(fontsize=7)
+    if axes.get_legend_handles_labels()[0]:  # no method settled a grasp: nothing to name
+        axes.legend(fontsize=7)
     figure.tight_layout()
     save_png(figure, Path(out_dir) / PLOTS["depth"])
 

@@ -22,7 +22,7 @@ import pyarrow.parquet as pq
 import graspdata.evaluation.predictions as preds
 from graspdata.config import EvaluateStageConfig
 from graspdata.evaluation.pregrasp import PregraspRule
-from graspdata.evaluation.report import REPORT, SUMMARY, render_report, summarize, write_report
+from graspdata.evaluation.report import REPORT, SUMMARY, methods_table, summarize, write_report
 from graspdata.evaluation.run import (
     OUTCOMES,
     ObjectEvaluation,
@@ -32,6 +32,7 @@ from graspdata.evaluation.run import (
 )
 from graspdata.evaluation.source import open_source
 from graspdata.stage import Stage, StageContext, StageLine, StageStatus, StatusContext
+from graspdata.trial_params import SimParams
 
 log = logging.getLogger(__name__)
 
@@ -61,11 +62,13 @@ class EvaluationReport:
 
     def table(self) -> str:
         """Seed 000's table for every method (Markdown), as in ``report.md``."""
-        return render_report(self.summary).split("## All objects\n\n", 1)[1].split("\n\n")[0]
+        return methods_table(self.summary)
 
 
-def rule_of(settings: EvaluateStageConfig) -> PregraspRule:
-    return PregraspRule(settings.backoff_m, settings.open_fraction, settings.squeeze_margin_rad)
+def rule_for(settings: EvaluateStageConfig, params: SimParams) -> PregraspRule:
+    """The derivation's numbers; the back-off defaults to the trial's approach distance."""
+    backoff_m = settings.backoff_m if settings.backoff_m is not None else params.approach_distance_m
+    return PregraspRule(backoff_m, settings.open_fraction, settings.squeeze_margin_rad)
 
 
 def run_evaluation(
@@ -82,7 +85,7 @@ def run_evaluation(
         (preds.read_predictions(path), name or Path(path).stem)
         for path, name in zip(settings.predictions, names, strict=True)
     ]
-    rule = rule_of(settings)
+    rule = rule_for(settings, source.params)
     plan = plan_evaluation(tables, source, out_dir, rule, settings.penetration)
     tasks, failures = run_planned(plan, executor, show_progress)
     if failures:
