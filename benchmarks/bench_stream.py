@@ -12,10 +12,17 @@ fixture, not data). Then streams its train split with batch 512 and times, per r
 - ``raw``: the bound, pyarrow reading the same row groups and columns, nothing else
   (each experience's train row group, a group of consecutive experiences per call);
 - ``batched``: batched mode, clouds per batch (the headline ``samples_per_s``);
-  ``batched_2_workers`` the same through ``StreamLoader(num_workers=2)`` (worker
-  start included); ``batched_stacked_clouds`` with one cloud per sample;
+  ``batched_1_worker`` / ``batched_2_workers`` the same through
+  ``StreamLoader(num_workers=...)``, a fresh loader per epoch (worker start included);
+  ``batched_2_workers_persistent`` one loader with ``persistent_workers=True``, timed
+  on its epochs after the first; ``batched_stacked_clouds`` with one cloud per sample;
   ``batched_augmented`` / ``batched_stacked_augmented`` with seed 000's augmentation;
-- ``per_sample``: per-sample mode collated by ``collate_grasps`` (0 and 2 workers).
+- ``per_sample``: per-sample mode collated by ``collate_grasps`` (0 and 2 workers);
+- ``..._step``: the same with a simulated training step of ``--step-ms`` per batch
+  (``time.sleep``, which leaves the CPU free, as a GPU step does), reported as epoch
+  seconds beside ``step_alone_s`` (the sleeps alone);
+- ``main_cpu_us_per_sample``: CPU time of the trainer's process (all its threads) per
+  sample, for 0, 1 and 2 workers, and its ratio to 0 workers.
 
 Slow configurations stream only their first ``--cap`` samples. Resident memory is
 sampled every 20 batches of one batched pass; ``rss_growth_mb`` is its largest value
@@ -27,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import sys
 import tempfile
@@ -99,14 +107,25 @@ def raw_read(release_path: Path) -> int:
     return samples
 
 
-def count(items: Iterable[dict], cap: int | None) -> int:
-    """Consume batches until ``cap`` samples (all when None); the samples seen."""
+def count(items: Iterable[dict], cap: int | None, step_s: float = 0.0) -> int:
+    """Consume batches until ``cap`` samples (all when None); the samples seen.
+
+    ``step_s``: sleep this long per batch, a training step that leaves the CPU free.
+    """
     seen = 0
     for batch in items:
         seen += len(batch["experience"])
+        if step_s:
+            time.sleep(step_s)
         if cap is not None and seen >= cap:
             break
     return seen
+
+
+def main_cpu_s() -> float:
+    """CPU seconds used so far by this process, all threads (not the workers)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
 def measure_rss(release_path: Path) -> tuple[float, float]:
@@ -128,15 +147,30 @@ def measure_rss(release_path: Path) -> tuple[float, float]:
     return baseline, max(peak, rss_mb())
 
 
-def configurations(path: Path, cap: int) -> dict[str, Callable[[], int]]:
+def configurations(path: Path, cap: int, step_s: float) -> dict[str, Callable[[], int]]:
     """name -> run returning the samples it streamed."""
     release = open_release(path)  # opened once, as a trainer does
+    persistent: dict[bool, StreamLoader] = {}
 
-    def batched(workers: int = 0, capped: bool = False, **options) -> Callable[[], int]:
+    def batched(
+        workers: int = 0, capped: bool = False, step: bool = False, **options
+    ) -> Callable[[], int]:
         def run() -> int:
             stream = ExperienceStream(release, batch_size=BATCH, **options)
             loader = stream if workers == 0 else StreamLoader(stream, num_workers=workers)
-            return count(loader, cap if capped else None)
+            return count(loader, cap if capped else None, step_s if step else 0.0)
+
+        return run
+
+    def batched_persistent(step: bool = False) -> Callable[[], int]:
+        def run() -> int:
+            if step not in persistent:  # its first epoch starts the workers, untimed
+                stream = ExperienceStream(release, batch_size=BATCH)
+                persistent[step] = StreamLoader(stream, num_workers=2, persistent_workers=True)
+                count(persistent[step], None)
+            loader = persistent[step]
+            loader.stream.set_epoch(loader.stream.epoch + 1)
+            return count(loader, None, step_s if step else 0.0)
 
         return run
 
@@ -151,7 +185,13 @@ def configurations(path: Path, cap: int) -> dict[str, Callable[[], int]]:
     return {
         "raw": lambda: raw_read(path),
         "batched": batched(),
+        "batched_1_worker": batched(workers=1),
         "batched_2_workers": batched(workers=2),
+        "batched_2_workers_persistent": batched_persistent(),
+        "batched_step": batched(step=True),
+        "batched_1_worker_step": batched(workers=1, step=True),
+        "batched_2_workers_step": batched(workers=2, step=True),
+        "batched_2_workers_persistent_step": batched_persistent(step=True),
         "batched_stacked_clouds": batched(capped=True, clouds="per_sample"),
         "batched_augmented": batched(augmentation=augmentation),
         "batched_stacked_augmented": batched(
@@ -162,12 +202,21 @@ def configurations(path: Path, cap: int) -> dict[str, Callable[[], int]]:
     }
 
 
+def step_alone_s(batches: int, step_s: float) -> float:
+    """Seconds of ``batches`` sleeps of ``step_s``: the training steps without loading."""
+    begin = time.perf_counter()
+    for _ in range(batches):
+        time.sleep(step_s)
+    return time.perf_counter() - begin
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", type=int, default=300)
     parser.add_argument("--rows", type=int, default=1_000_000)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--cap", type=int, default=50_000, help="samples of slow configs")
+    parser.add_argument("--step-ms", type=float, default=1.0, help="simulated step per batch")
     parser.add_argument("--release", type=Path, help="stream this release instead of building")
     parser.add_argument("--quick", action="store_true", help="60 objects, 200k rows, 1 repeat")
     args = parser.parse_args()
@@ -179,15 +228,33 @@ def main() -> None:
         path = args.release or build_release(Path(tmp), args.objects, args.rows)
         setup_s = time.perf_counter() - start
         release = open_release(path)
-        runs = configurations(path, args.cap)
+        step_s = args.step_ms / 1000
+        runs = configurations(path, args.cap, step_s)
         rates: dict[str, list[float]] = {name: [] for name in runs}
+        seconds: dict[str, list[float]] = {name: [] for name in runs}
+        cpu_us: dict[str, list[float]] = {name: [] for name in runs}
+        steps: list[float] = []
         for _ in range(args.repeats):
             for name, run in runs.items():
-                begin = time.perf_counter()
+                begin, cpu_begin = time.perf_counter(), main_cpu_s()
                 samples = run()
-                rates[name].append(samples / (time.perf_counter() - begin))
+                elapsed = time.perf_counter() - begin
+                rates[name].append(samples / elapsed)
+                seconds[name].append(elapsed)
+                cpu_us[name].append((main_cpu_s() - cpu_begin) / samples * 1e6)
+            train = sum(e.num_grasps("train") for e in release.experiences())
+            steps.append(step_alone_s(-(-train // BATCH), step_s))
         rss_base, rss_peak = measure_rss(path)
     median = {name: statistics.median(values) for name, values in rates.items()}
+    epoch_s = {name: statistics.median(values) for name, values in seconds.items()}
+    cpu = {name: statistics.median(values) for name, values in cpu_us.items()}
+    step_s_median = statistics.median(steps)
+    worker_rows = (
+        "batched",
+        "batched_1_worker",
+        "batched_2_workers",
+        "batched_2_workers_persistent",
+    )
     result = {
         "objects": len(release.experiences()),
         "grasps": release.manifest.counts.grasps_total,
@@ -201,6 +268,20 @@ def main() -> None:
         "raw_samples_per_s": round(median["raw"]),
         "raw_ratio": round(median["batched"] / median["raw"], 3),
         "rss_growth_mb": round(rss_peak - rss_base, 1),
+        "step_ms": args.step_ms,
+        "step_alone_s": round(step_s_median, 3),
+        **{f"{name}_step_epoch_s": round(epoch_s[f"{name}_step"], 3) for name in worker_rows},
+        **{
+            f"{name}_step_ratio": round(
+                epoch_s[f"{name}_step"] / max(epoch_s["batched"], step_s_median), 3
+            )
+            for name in worker_rows
+        },
+        **{
+            f"{name}_rate_ratio": round(median[name] / median["batched"], 3) for name in worker_rows
+        },
+        **{f"{name}_main_cpu_us_per_sample": round(cpu[name], 3) for name in worker_rows},
+        **{f"{name}_main_cpu_ratio": round(cpu[name] / cpu["batched"], 3) for name in worker_rows},
     }
     width = max(len(key) for key in result)
     for key, value in result.items():

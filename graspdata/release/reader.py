@@ -196,7 +196,24 @@ class Release:
 
     def parquet_file(self, relpath: str) -> pq.ParquetFile:
         """A grasp part file (opened per call; the stream keeps its own handles)."""
-        return pq.ParquetFile(self.root / relpath, memory_map=False)
+        return pq.ParquetFile(
+            self.root / relpath, memory_map=False, metadata=self.parquet_footer(relpath)
+        )
+
+    def parquet_footer(self, relpath: str) -> pq.FileMetaData:
+        """A part file's parsed footer, read once per opened release.
+
+        Parsing a footer of a few hundred row groups takes ~20 ms; DataLoader workers
+        forked after the trainer's process read it start without that.
+        """
+        footers = self._footers
+        if relpath not in footers:
+            footers[relpath] = pq.read_metadata(self.root / relpath)
+        return footers[relpath]
+
+    @functools.cached_property
+    def _footers(self) -> dict[str, pq.FileMetaData]:
+        return {}
 
     def find_grasp(self, grasp_id: str) -> dict[str, Any]:
         """The record of one released grasp (reads its object's row groups only)."""

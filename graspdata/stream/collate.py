@@ -56,14 +56,5 @@ def collate_grasps_stacked_clouds(samples: Sequence[Mapping[str, Any]]) -> dict[
 
 
 def batch_to_numpy(batch: Mapping[str, Any]) -> dict[str, Any]:
-    """Tensors as numpy arrays (no copy): what a worker sends most cheaply to the trainer.
-
-    Small numpy arrays travel pickled inside the message; tensors would each need a
-    shared-memory segment and a file descriptor, which costs more than the copy here.
-    """
+    """Tensors as numpy arrays (no copy), as ``PackedBatches.pack`` takes them."""
     return {k: v.numpy() if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
-
-
-def collate_grasps_to_numpy(samples: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """``collate_grasps`` for DataLoader workers: the batch as numpy (``StreamLoader``)."""
-    return batch_to_numpy(collate_grasps(samples))

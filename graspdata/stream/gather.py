@@ -34,6 +34,8 @@ Gathered = tuple[GraspArrays, np.ndarray, dict[int, np.ndarray]]
 READ_AHEAD = 2
 GROUP_EXPERIENCES = 8
 GROUP_ROWS = 65_536
+# The first read of an epoch: what the first batch waits for.
+FIRST_GROUP_EXPERIENCES = 1
 
 
 class OrderedGather:
@@ -59,10 +61,15 @@ class OrderedGather:
         self._read_ahead()
 
     def _next_group(self) -> list[int]:
-        """The next slots to read together: consecutive needs, up to the group limits."""
+        """The next slots to read together: consecutive needs, up to the group limits.
+
+        The first group is the first experience alone, so that the first batch waits
+        for one experience's read, not eight.
+        """
         group: list[int] = []
         rows = 0
-        while self._next_need < len(self.slots_needed) and len(group) < GROUP_EXPERIENCES:
+        limit = FIRST_GROUP_EXPERIENCES if self._next_need == 0 else GROUP_EXPERIENCES
+        while self._next_need < len(self.slots_needed) and len(group) < limit:
             slot = self.slots_needed[self._next_need]
             size = self.experiences[slot].num_grasps(self.reader.split, self.reader.only_successful)
             if group and rows + size > GROUP_ROWS:

@@ -6,61 +6,104 @@ batch it hands out and saves that count with the stream's configuration (the
 approach of mosaicml-streaming's ``StreamingDataLoader``). It picks the DataLoader
 arguments that keep the stream's guarantees: ``batch_size=None`` for a batched
 stream; ``batch_size=loader_batch_size`` and ``collate_grasps`` for a per-sample one.
-Workers send batches as numpy arrays, which travel inside the message, and the loader
-makes them tensors here: cheaper than a shared-memory segment per tensor for batches
-of tens of kB. With ``persistent_workers=True`` the workers outlive the epoch: the
-stream then keeps its epoch and resume point in shared memory (``share_progress``), so
-``set_epoch`` and ``load_state_dict`` reach the workers' copies, and each epoch is
-exact-once and resumable as without them.
+
+A batched stream's workers send ``batches_per_transfer`` consecutive batches at a time,
+packed in one shared-memory buffer (``graspdata.stream.transfer``): per batch, the
+trainer's process then only slices views, and with ``pin_memory=True`` the
+DataLoader's pin thread pins each buffer. ``prefetch_factor`` counts batches per
+worker, as in a plain DataLoader, rounded up to whole transfers.
+
+With ``persistent_workers=True`` the workers outlive the epoch: the stream then keeps
+its epoch and resume point in shared memory (``share_progress``), so ``set_epoch`` and
+``load_state_dict`` reach the workers' copies, and each epoch is exact-once and
+resumable as without them.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 from collections.abc import Iterator
 from typing import Any
 
 import torch
 from torch.utils.data import DataLoader
 
-from graspdata.stream.batches import batch_to_torch
-from graspdata.stream.collate import collate_grasps, collate_grasps_to_numpy
+from graspdata.stream.collate import batch_to_numpy, collate_grasps
 from graspdata.stream.stream import ExperienceStream
+from graspdata.stream.transfer import PackedBatches, TransferChannel
+
+# Samples a worker sends at a time by default (whole batches, at least one).
+TRANSFER_SAMPLES = 8192
 
 
 class StreamLoader(DataLoader):
     """``DataLoader(stream, ...)`` with ``state_dict``/``load_state_dict``."""
 
-    def __init__(self, stream: ExperienceStream, num_workers: int = 0, **kwargs: Any) -> None:
-        if kwargs.get("persistent_workers") and num_workers > 0:
-            stream.share_progress()  # before the workers copy the stream
+    def __init__(
+        self,
+        stream: ExperienceStream,
+        num_workers: int = 0,
+        *,
+        batches_per_transfer: int | None = None,
+        **kwargs: Any,
+    ) -> None:
         for fixed in ("batch_size", "shuffle", "sampler", "batch_sampler", "collate_fn"):
             if fixed in kwargs:
                 raise ValueError(f"{fixed} is set by the stream, not the loader")
+        if batches_per_transfer is not None and batches_per_transfer < 1:
+            raise ValueError(f"batches_per_transfer must be >= 1, got {batches_per_transfer}")
+        if kwargs.get("persistent_workers") and num_workers > 0:
+            stream.share_progress()  # before the workers copy the stream
         in_workers = num_workers > 0
+        self.batches_per_transfer = 0
         if stream.batch_size is None:
             batch_size: int | None = stream.block_size
-            collate = collate_grasps_to_numpy if in_workers else collate_grasps
+            collate = collate_grasps_packed if in_workers else collate_grasps
         else:
             batch_size, collate = None, _unchanged
+            if in_workers:
+                default = max(1, TRANSFER_SAMPLES // stream.batch_size)
+                self.batches_per_transfer = batches_per_transfer or default
+                prefetch_batches = kwargs.get("prefetch_factor") or 2
+                kwargs["prefetch_factor"] = -(-prefetch_batches // self.batches_per_transfer)
         super().__init__(
             stream, batch_size=batch_size, num_workers=num_workers, collate_fn=collate, **kwargs
         )
         self.stream = stream
         self.samples_consumed = 0
+        self._channel: TransferChannel | None = None
+        self._feeder: _Feeder | None = None
 
     def __iter__(self) -> Iterator[Any]:
+        if self._feeder is not None:  # an earlier iteration left unfinished
+            self._feeder.stop()
+            self._feeder = None
         self.samples_consumed = self.stream.start_position
-        self.stream._numpy_batches = self.num_workers > 0
+        if self.batches_per_transfer and (self._channel is None or not self.persistent_workers):
+            self._channel = TransferChannel(self.num_workers)  # for the workers about to start
+        if self.num_workers > 0:  # parsed once here, not in every worker of every epoch
+            for relpath in sorted({e.grasps_file for e in self.stream.experiences}):
+                self.stream.release.parquet_footer(relpath)
+        self.stream._batches_per_transfer = self.batches_per_transfer
+        self.stream._transfer = self._channel
         try:
-            batches = super().__iter__()  # starts the workers with a copy of the stream
+            items: Iterator[Any] = super().__iter__()  # starts the workers with a stream copy
         finally:
-            self.stream._numpy_batches = False
-        for batch in batches:
-            batch = batch_to_torch(batch)
-            if self.pin_memory:
-                batch = {k: v.pin_memory() if torch.is_tensor(v) else v for k, v in batch.items()}
-            self.samples_consumed += len(batch["experience"])
-            yield batch
+            self.stream._batches_per_transfer, self.stream._transfer = 0, None
+        pinning = self.pin_memory and torch.accelerator.is_available()
+        if self.num_workers > 0 and not pinning:  # with pinning, the pin thread does this
+            self._feeder = _Feeder(items)
+            items = iter(self._feeder)
+        try:
+            for item in items:
+                for batch in item if isinstance(item, PackedBatches) else (item,):
+                    self.samples_consumed += len(batch["experience"])
+                    yield batch
+        finally:
+            if self._feeder is not None:
+                self._feeder.stop()
+                self._feeder = None
 
     def state_dict(self) -> dict[str, Any]:
         """The stream's state with the samples this loader has handed out this epoch."""
@@ -70,6 +113,68 @@ class StreamLoader(DataLoader):
         """Continue after the saved samples on the next iteration."""
         self.stream.load_state_dict(state)
         self.samples_consumed = self.stream.start_position
+
+
+_END = object()
+
+
+class _Feeder:
+    """Receives the workers' transfers and copies them out beside the training loop.
+
+    What the DataLoader's pin thread does when it pins, for loaders that do not pin:
+    receiving a transfer and copying it out of its slot (about 1 ms per transfer here)
+    then runs while the trainer's step runs, not in its loop. One transfer waits ready.
+    """
+
+    def __init__(self, items: Iterator[Any]) -> None:
+        self._ready: queue.Queue[Any] = queue.Queue(maxsize=1)
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(
+            target=self._run, args=(items,), name="graspdata-transfer", daemon=True
+        )
+        self._thread.start()
+
+    def _run(self, items: Iterator[Any]) -> None:
+        try:
+            for item in items:
+                self._put(item.take() if isinstance(item, PackedBatches) else item)
+                if self._stopping.is_set():
+                    return
+            self._put(_END)
+        except BaseException as error:  # handed to the trainer's loop, which raises it
+            self._put(_Failure(error))
+
+    def _put(self, item: Any) -> None:
+        while not self._stopping.is_set():
+            try:
+                self._ready.put(item, timeout=0.05)
+                return
+            except queue.Full:
+                continue
+
+    def __iter__(self) -> Iterator[Any]:
+        while True:
+            item = self._ready.get()
+            if item is _END:
+                return
+            if isinstance(item, _Failure):
+                raise item.error
+            yield item
+
+    def stop(self) -> None:
+        """Stop receiving (the iteration ended or was abandoned) and wait for the thread."""
+        self._stopping.set()
+        self._thread.join()
+
+
+class _Failure:
+    def __init__(self, error: BaseException) -> None:
+        self.error = error
+
+
+def collate_grasps_packed(samples: list[dict[str, Any]]) -> PackedBatches:
+    """``collate_grasps`` in a worker: the batch packed for one transfer."""
+    return PackedBatches.pack([batch_to_numpy(collate_grasps(samples))], inline=True)
 
 
 def _unchanged(batch: Any) -> Any:

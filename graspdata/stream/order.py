@@ -10,10 +10,13 @@ experiences are selected. The IID view permutes all T positions at once with
 **Partition.** The positions are cut into blocks of ``block_size`` (the batch size).
 Global block ``b`` belongs to rank ``b mod world_size``; a rank's blocks, in order,
 form its local sequence, which is cut again into blocks from the resume point on, and
-local block ``k`` belongs to worker ``k mod num_workers``. So every position belongs to
-exactly one (rank, worker); ranks get equally many blocks (±1); a rank's local sequence
-keeps experience order; and a DataLoader, which takes one batch from each worker in
-turn, yields a rank's blocks in exactly their local order, whatever ``num_workers``.
+dealt to the workers in turns of consecutive blocks: turn ``t`` belongs to worker
+``t mod num_workers`` and holds ``min(blocks_per_turn, 2 ** (t // num_workers))``
+blocks (the ramp lets an epoch's first batches arrive after one block's work, not a
+whole turn's). So every position belongs to exactly one (rank, worker); ranks get
+equally many blocks (±1); a rank's local sequence keeps experience order; and a
+DataLoader, which takes one item (a turn's batches) from each worker in turn, yields a
+rank's blocks in exactly their local order, whatever ``num_workers``.
 """
 
 from __future__ import annotations
@@ -43,10 +46,13 @@ class Partition:
     worker: int = 0
     num_workers: int = 1
     drop_last: bool = False
+    blocks_per_turn: int = 1
 
     def __post_init__(self) -> None:
         if self.block_size < 1:
             raise ValueError(f"block size must be >= 1, got {self.block_size}")
+        if self.blocks_per_turn < 1:
+            raise ValueError(f"blocks per turn must be >= 1, got {self.blocks_per_turn}")
         if not 0 <= self.rank < self.world_size:
             raise ValueError(f"rank {self.rank} outside world size {self.world_size}")
         if not 0 <= self.worker < self.num_workers:
@@ -79,14 +85,24 @@ class Partition:
         Each block is a list of global ``[start, stop)`` ranges (two when a resume point
         splits a global block), in local order.
         """
+        for turn in self.turns(skip):
+            yield from turn
+
+    def turns(self, skip: int = 0) -> Iterator[list[list[tuple[int, int]]]]:
+        """This worker's turns after ``skip``: lists of blocks (see the module doc)."""
         length = self.rank_length
         if not 0 <= skip <= length:
             raise ValueError(f"cannot skip {skip} of this rank's {length} samples")
-        starts = range(
-            skip + self.worker * self.block_size, length, self.num_workers * self.block_size
-        )
-        for start in starts:
-            yield self._ranges(start, min(start + self.block_size, length))
+        turn_start, turn = skip, 0
+        while turn_start < length:
+            blocks = min(self.blocks_per_turn, 2 ** (turn // self.num_workers))
+            turn_stop = min(turn_start + blocks * self.block_size, length)
+            if turn % self.num_workers == self.worker:
+                yield [
+                    self._ranges(start, min(start + self.block_size, turn_stop))
+                    for start in range(turn_start, turn_stop, self.block_size)
+                ]
+            turn_start, turn = turn_stop, turn + 1
 
     def _ranges(self, local_start: int, local_stop: int) -> list[tuple[int, int]]:
         ranges = []

@@ -27,11 +27,13 @@ selected experiences' arrays, since any batch may need any.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
@@ -48,6 +50,7 @@ from graspdata.stream.batches import (
 from graspdata.stream.gather import IIDGather, OrderedGather
 from graspdata.stream.order import EpochOrder, Partition
 from graspdata.stream.release import open_release
+from graspdata.stream.transfer import PackedBatches, TransferChannel
 from graspdata.transforms import Augmentation
 
 STATE_FORMAT = "graspdata.stream/1"
@@ -73,6 +76,16 @@ def _distributed_rank() -> tuple[int, int]:
     if torch.distributed.is_available() and torch.distributed.is_initialized():
         return torch.distributed.get_rank(), torch.distributed.get_world_size()
     return 0, 1
+
+
+def _share_decode_threads(num_workers: int) -> None:
+    """Give a worker its share of the cores for Parquet decoding.
+
+    pyarrow decodes with a pool of one thread per core in every process: with W workers
+    that is W pools on the same cores, which made 2 workers on 2 cores 10-15 % slower.
+    """
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    pa.set_cpu_count(max(1, (cores or 1) // num_workers))
 
 
 class ExperienceStream(IterableDataset):
@@ -137,9 +150,10 @@ class ExperienceStream(IterableDataset):
         self.epoch = epoch
         self._skip = 0
         self._consumed = 0
-        # Set by StreamLoader while it starts workers: batches cross the process boundary
-        # as numpy arrays (pickled inline) and become tensors in the trainer's process.
-        self._numpy_batches = False
+        # Set by StreamLoader while it starts workers (batched mode): each worker sends
+        # this many consecutive batches at a time, in a slot of the channel's pool.
+        self._batches_per_transfer = 0
+        self._transfer: TransferChannel | None = None
         # Epoch and resume point in shared memory once a loader keeps its workers
         # (``share_progress``): a persistent worker's copy reads them at each new epoch.
         self._progress: torch.Tensor | None = None
@@ -152,7 +166,7 @@ class ExperienceStream(IterableDataset):
         """Selected samples in one epoch, over all ranks."""
         return int(sum(self.counts))
 
-    def partition(self, worker: int, num_workers: int) -> Partition:
+    def partition(self, worker: int, num_workers: int, blocks_per_turn: int = 1) -> Partition:
         """How this rank's share is dealt to ``num_workers`` workers."""
         return Partition(
             self.total_samples,
@@ -162,6 +176,7 @@ class ExperienceStream(IterableDataset):
             worker,
             num_workers,
             self.drop_last,
+            blocks_per_turn,
         )
 
     @property
@@ -252,20 +267,41 @@ class ExperienceStream(IterableDataset):
 
     # -- iteration -------------------------------------------------------------------
 
-    def __iter__(self) -> Iterator[dict[str, Any]]:
+    def __iter__(self) -> Iterator[Any]:
         info = get_worker_info()
         worker, num_workers = (0, 1) if info is None else (info.id, info.num_workers)
         if info is not None and self._progress is not None:  # a persistent worker's copy
             self.epoch, self._skip = int(self._progress[0]), int(self._progress[1])
+        if info is not None:
+            _share_decode_threads(num_workers)
         self._consumed = self._skip
-        for arrays in self._batches(self.partition(worker, num_workers)):
+        if info is not None and self._transfer is not None and self.batch_size is not None:
+            self._transfer.start_epoch(worker)
+            yield from self._packed(
+                self.partition(worker, num_workers, self._batches_per_transfer),
+                self._transfer,
+            )
+            return
+        for arrays in self._batches(list(self.partition(worker, num_workers).chunks(self._skip))):
             if self.batch_size is not None:
                 self._consumed += len(arrays["experience"])
-                yield arrays if self._numpy_batches else batch_to_torch(arrays)
+                yield batch_to_torch(arrays)
                 continue
             for sample in split_batch(batch_to_torch(arrays)):
                 self._consumed += 1
                 yield sample
+
+    def _packed(self, partition: Partition, channel: TransferChannel) -> Iterator[PackedBatches]:
+        """This worker's turns, each turn's batches packed in a slot for one transfer."""
+        turns = list(partition.turns(self._skip))
+        batches = self._batches([block for turn in turns for block in turn])
+        try:
+            for turn in turns:
+                packed = [next(batches) for _ in turn]
+                self._consumed += sum(len(arrays["experience"]) for arrays in packed)
+                yield channel.pack(partition.worker, packed)
+        finally:
+            batches.close()
 
     def _order(self) -> EpochOrder:
         indices = [e.index for e in self.experiences]
@@ -276,9 +312,8 @@ class ExperienceStream(IterableDataset):
             return None
         return np.random.default_rng([self.seed, self.epoch, AUGMENTATION_KEY, first_position])
 
-    def _batches(self, partition: Partition) -> Iterator[dict[str, Any]]:
-        """This worker's blocks as batches, in order."""
-        chunks = list(partition.chunks(self._skip))
+    def _batches(self, chunks: list[list[tuple[int, int]]]) -> Iterator[dict[str, Any]]:
+        """The batches of these blocks (this worker's, in order) as numpy arrays."""
         if not chunks:
             return
         order = self._order()

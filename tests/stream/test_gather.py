@@ -61,8 +61,9 @@ def test_a_slow_consumer_does_not_make_the_read_ahead_pile_up(monkeypatch):
         for consumed in range(1, 7):
             ordered(order, [((consumed - 1) * ROWS, consumed * ROWS)])
             time.sleep(0.05)  # every queued read has long finished
-            groups_now = -(-consumed // 2)  # the group holding the experience being gathered
-            limit = 2 * (groups_now + gather.READ_AHEAD)
+            # Groups hold experiences [0], [1, 2], [3, 4], ...: the first is read alone.
+            groups_now = 1 + -(-(consumed - 1) // 2)  # the group being gathered
+            limit = 1 + 2 * (groups_now + gather.READ_AHEAD - 1)
             assert len(reader.read) <= limit, (consumed, reader.read)
         assert reader.read == list(range(len(reader.read)))  # in order, each once
     finally:

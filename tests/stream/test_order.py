@@ -115,3 +115,35 @@ def test_iid_positions_permute_the_whole_epoch():
     assert not np.array_equal(positions, np.arange(50))
     with pytest.raises(ValueError, match="IID"):
         order.segments(0, 5)
+
+
+@pytest.mark.parametrize(
+    ("total", "block", "world", "workers", "per_turn", "skip"),
+    [(200, 4, 1, 2, 8, 0), (200, 4, 2, 3, 4, 13), (97, 5, 3, 2, 16, 0), (10, 4, 1, 4, 8, 0)],
+)
+def test_turns_ramp_up_and_a_round_robin_over_workers_keeps_local_order(
+    total, block, world, workers, per_turn, skip
+):
+    for rank in range(world):
+        turns = [
+            list(
+                Partition(total, block, rank, world, w, workers, blocks_per_turn=per_turn).turns(
+                    skip
+                )
+            )
+            for w in range(workers)
+        ]
+        loader_order, sizes, index = [], [], 0
+        while any(index // workers < len(t) for t in turns):
+            worker_turns = turns[index % workers]
+            if index // workers < len(worker_turns):
+                turn = worker_turns[index // workers]
+                sizes.append(len(turn))
+                loader_order += [p for ranges in turn for s, e in ranges for p in range(s, e)]
+            index += 1
+        one = Partition(total, block, rank, world)
+        assert loader_order == [
+            one.global_position(local) for local in range(skip, one.rank_length)
+        ]
+        ramp = [min(per_turn, 2 ** (t // workers)) for t in range(len(sizes))]
+        assert sizes[:-1] == ramp[:-1] and sizes[-1] <= ramp[-1]  # the last turn may be short

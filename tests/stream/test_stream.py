@@ -112,10 +112,25 @@ def test_batched_mode_yields_the_per_sample_mode_samples_in_order(release, cloud
 @pytest.mark.parametrize("batched", [True, False])
 def test_workers_yield_every_sample_once_in_the_single_process_order(release, batched):
     options = {"batch_size": 6} if batched else {"loader_batch_size": 6}
-    single = ids_of(StreamLoader(ExperienceStream(release, seed=2, **options)))
-    for workers in (2, 3):
-        loader = StreamLoader(ExperienceStream(release, seed=2, **options), num_workers=workers)
-        assert ids_of(loader) == single
+    single_batches = list(StreamLoader(ExperienceStream(release, seed=2, **options)))
+    single = ids_of(single_batches)
+    for workers, per_transfer in ((1, 3), (2, None), (2, 1), (2, 3), (3, 2)):
+        if per_transfer is not None and not batched:
+            continue
+        loader = StreamLoader(
+            ExperienceStream(release, seed=2, **options),
+            num_workers=workers,
+            batches_per_transfer=per_transfer,
+        )
+        batches = list(loader)  # all held at once: a reused slot must not change any
+        assert ids_of(batches) == single, (workers, per_transfer)
+        assert [len(b["experience"]) for b in batches] == [
+            len(b["experience"]) for b in single_batches
+        ]
+        for got, want in zip(batches, single_batches, strict=True):
+            for name in (*FIELDS, "points", "cloud_index", "success", "experience"):
+                assert torch.equal(got[name], want[name]), name
+                assert got[name].dtype == want[name].dtype
     plain = DataLoader(
         ExperienceStream(release, seed=2, loader_batch_size=6),
         batch_size=6,
@@ -144,13 +159,13 @@ def test_ranks_share_the_epoch_exactly_once_each_in_experience_order(release):
     assert max(lengths) - min(lengths) <= 1
 
 
-@pytest.mark.parametrize("workers", [0, 2])
-def test_resume_mid_epoch_continues_after_the_consumed_samples(release, workers):
+@pytest.mark.parametrize(("workers", "per_transfer"), [(0, None), (2, None), (2, 2)])
+def test_resume_mid_epoch_continues_after_the_consumed_samples(release, workers, per_transfer):
     def stream():
         return ExperienceStream(release, batch_size=7, seed=9, epoch=1)
 
     full = ids_of(stream())
-    loader = StreamLoader(stream(), num_workers=workers)
+    loader = StreamLoader(stream(), num_workers=workers, batches_per_transfer=per_transfer)
     consumed = []
     for index, batch in enumerate(loader):
         consumed += batch["grasp_id"].tolist()
@@ -158,7 +173,7 @@ def test_resume_mid_epoch_continues_after_the_consumed_samples(release, workers)
             state = loader.state_dict()
             break
     assert state["samples_consumed"] == 35 and state["epoch"] == 1
-    resumed = StreamLoader(stream(), num_workers=workers)
+    resumed = StreamLoader(stream(), num_workers=workers, batches_per_transfer=per_transfer)
     resumed.load_state_dict(state)
     rest = ids_of(resumed)
     assert consumed + rest == full
@@ -275,7 +290,8 @@ def test_invalid_streams_are_rejected(release):
         StreamLoader(ExperienceStream(release), batch_size=3)
 
 
-def test_persistent_workers_follow_the_epochs_and_resume(release):
+@pytest.mark.parametrize("per_transfer", [None, 2])
+def test_persistent_workers_follow_the_epochs_and_resume(release, per_transfer):
     """Workers that outlive an epoch see set_epoch and load_state_dict (real processes)."""
 
     def stream():
@@ -286,7 +302,9 @@ def test_persistent_workers_follow_the_epochs_and_resume(release):
         reference_stream.set_epoch(epoch)
         return ids_of(reference_stream)
 
-    loader = StreamLoader(stream(), num_workers=2, persistent_workers=True)
+    loader = StreamLoader(
+        stream(), num_workers=2, persistent_workers=True, batches_per_transfer=per_transfer
+    )
     for epoch in (0, 1, 2):
         loader.stream.set_epoch(epoch)
         assert ids_of(loader) == epoch_ids(epoch), epoch
@@ -298,7 +316,9 @@ def test_persistent_workers_follow_the_epochs_and_resume(release):
         if index == 2:
             state = loader.state_dict()
             break
-    resumed = StreamLoader(stream(), num_workers=2, persistent_workers=True)
+    resumed = StreamLoader(
+        stream(), num_workers=2, persistent_workers=True, batches_per_transfer=per_transfer
+    )
     resumed.load_state_dict(state)
     assert head + ids_of(resumed) == epoch_ids(3)
     loader.load_state_dict(state)  # the same persistent workers, sent back mid-epoch
@@ -312,6 +332,7 @@ def test_persistent_workers_of_two_ranks_share_each_epoch_exactly_once(release):
             ExperienceStream(release, batch_size=4, seed=6, rank=rank, world_size=2),
             num_workers=2,
             persistent_workers=True,
+            batches_per_transfer=2,
         )
         for rank in (0, 1)
     ]

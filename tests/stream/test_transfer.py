@@ -1,0 +1,142 @@
+"""Packed transfers from workers: layout round trip, slot reuse, pinning in the pin thread."""
+
+from __future__ import annotations
+
+import io
+import pickle
+from multiprocessing.reduction import ForkingPickler
+
+import numpy as np
+import pytest
+import torch
+import torch.multiprocessing  # noqa: F401  (registers the tensor reductions)
+from torch.utils.data._utils.pin_memory import pin_memory
+
+from graspdata.stream.transfer import PackedBatches, TransferChannel
+
+
+def _batches(count: int, rows: int = 5, seed: int = 0) -> list[dict[str, np.ndarray]]:
+    rng = np.random.default_rng(seed)
+    return [
+        {
+            "points": rng.random((2, 7, 3), dtype=np.float32),
+            "cloud_index": rng.integers(0, 2, rows),
+            "joint_angles": rng.random((rows, 20), dtype=np.float32),
+            "success": rng.random(rows) > 0.5,
+            "grasp_id": np.array([f"obj-{seed}-{i:06d}" for i in range(rows)]),
+            "object_id": np.array([b"ycb"] * rows),
+        }
+        for _ in range(count)
+    ]
+
+
+def _assert_same(got: dict, want: dict) -> None:
+    assert got.keys() == want.keys()
+    for name, value in want.items():
+        if value.dtype.kind in "US":
+            assert isinstance(got[name], np.ndarray) and got[name].dtype == value.dtype
+            np.testing.assert_array_equal(got[name], value)
+        else:
+            assert isinstance(got[name], torch.Tensor)
+            np.testing.assert_array_equal(got[name].numpy(), value)
+            assert got[name].numpy().dtype == value.dtype
+
+
+def _send(packed: PackedBatches) -> PackedBatches:
+    """What the trainer's process unpickles from a worker's message."""
+    buffer = io.BytesIO()
+    ForkingPickler(buffer, pickle.HIGHEST_PROTOCOL).dump(packed)
+    return pickle.loads(buffer.getvalue())
+
+
+def test_packed_batches_come_back_with_their_dtypes_and_shapes():
+    batches = _batches(3)
+    for packed in (PackedBatches.pack(batches), _send(PackedBatches.pack(batches, inline=True))):
+        assert len(packed) == 3
+        for got, want in zip(packed, batches, strict=True):
+            _assert_same(got, want)
+
+
+def test_slots_are_reused_once_handed_back_and_a_new_epoch_frees_them():
+    channel = TransferChannel(num_workers=1)
+    channel.start_epoch(0)
+    for round_ in range(5):  # taken each time: one slot serves them all
+        batches = _batches(2, seed=round_)
+        message = channel.pack(0, batches)
+        assert (message.buffer is not None) == (round_ == 0)  # sent once, then named
+        received = _send(message)
+        assert received.buffer is None
+        for got, want in zip(received, batches, strict=True):  # copied out, slot handed back
+            _assert_same(got, want)
+    assert len(channel._pool.buffers) == 1
+
+    held = [_send(channel.pack(0, _batches(2, seed=9))) for _ in range(3)]  # none taken yet
+    assert len(channel._pool.buffers) == 3  # the worker made new slots instead of waiting
+    for packed in held:
+        list(packed)
+    channel.pack(0, _batches(1))
+    assert len(channel._pool.buffers) == 3
+
+    channel.pack(0, _batches(1))  # in flight when the epoch is abandoned
+    channel.start_epoch(0)
+    assert all(channel._pool.free)
+
+
+def test_a_batch_kept_by_the_trainer_survives_the_reuse_of_its_slot():
+    channel = TransferChannel(num_workers=1)
+    first = _batches(1, seed=1)
+    kept = next(iter(_send(channel.pack(0, first))))
+    for seed in range(2, 6):
+        list(_send(channel.pack(0, _batches(1, seed=seed))))  # the same slot, overwritten
+    _assert_same(kept, first[0])
+
+
+def test_a_slot_too_small_for_a_bigger_transfer_is_replaced():
+    channel = TransferChannel(num_workers=1)
+    list(_send(channel.pack(0, _batches(1, rows=4))))
+    big = _batches(1, rows=4000)
+    received = _send(channel.pack(0, big))
+    _assert_same(next(iter(received)), big[0])
+    assert len(channel._pool.buffers) == 1
+
+
+def test_the_dataloader_pin_step_calls_the_transfer_and_hands_its_slot_back(monkeypatch):
+    """``pin_memory=True`` pins in the DataLoader's pin thread, through ``pin_memory``.
+
+    This machine has no accelerator, so page-locked allocation is replaced by a plain
+    one; that the DataLoader's pin function reaches the transfer, and that the pinned
+    copy releases the slot, is what is tested here.
+    """
+    pinned_requests = []
+    real_empty = torch.empty
+
+    def empty(*args, pin_memory=False, **kwargs):
+        pinned_requests.append(pin_memory)
+        return real_empty(*args, **kwargs)
+
+    monkeypatch.setattr(torch, "empty", empty)
+    channel = TransferChannel(num_workers=1)
+    batches = _batches(2)
+    pinned = pin_memory(_send(channel.pack(0, batches)))
+    assert isinstance(pinned, PackedBatches) and pinned.slot is None
+    assert pinned_requests[-1] is True
+    for got, want in zip(pinned, batches, strict=True):
+        _assert_same(got, want)
+    channel.pack(0, batches)
+    assert len(channel._pool.buffers) == 1  # the pinned copy handed the slot back
+
+
+@pytest.mark.skipif(not torch.accelerator.is_available(), reason="needs an accelerator")
+def test_pinned_transfer_is_page_locked():
+    channel = TransferChannel(num_workers=1)
+    pinned = _send(channel.pack(0, _batches(1))).pin_memory()
+    assert pinned.buffer.is_pinned()
+    assert all(t.is_pinned() for t in next(iter(pinned)).values() if torch.is_tensor(t))
+
+
+@pytest.fixture(autouse=True)
+def _restore_sharing_strategy():
+    """A worker's pool switches its process to sharing by name; keep this process as it was."""
+    strategy = torch.multiprocessing.get_sharing_strategy()
+    yield
+    torch.multiprocessing.set_sharing_strategy(strategy)
