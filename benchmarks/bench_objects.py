@@ -1,4 +1,4 @@
-"""Object-stage benchmark: seconds per object and MuJoCo step rate of each object on a plane.
+"""Object-stage benchmark: seconds per object, hull gap and step rate of each object on a plane.
 
     python benchmarks/bench_objects.py [--ycb 8] [--egad-cells A0,C2,E4,G6] [--repeats 3]
 
@@ -69,6 +69,9 @@ def main() -> None:
                 "status": record["status"],
                 "n_hulls": record["n_hulls"],
                 "hull_vertices": sum(record["hull_vertices"] or []),
+                "hull_gap_mm": float("nan")
+                if record.get("hull_gap_m") is None
+                else 1000 * record["hull_gap_m"],
                 "build_s": total,
                 "decompose_s": outcome.seconds.get("decompose", float("nan")),
             }
@@ -81,13 +84,13 @@ def main() -> None:
             print(json.dumps(row), file=sys.stderr)
 
     built = [r for r in rows if "steps_per_s" in r]
-    columns = ("hulls", "verts", "build s", "coacd s", "steps/s", "ncon")
+    columns = ("hulls", "verts", "gap mm", "build s", "coacd s", "steps/s", "ncon")
     print(f"{'object':28} " + " ".join(f"{c:>8}" for c in columns))
     for r in rows:
         print(
             f"{r['object_id']:28} {r['n_hulls'] or 0:8d} {r['hull_vertices']:8d} "
-            f"{r['build_s']:8.2f} {r['decompose_s']:8.2f} {r.get('steps_per_s', 0):8.0f} "
-            f"{r.get('contacts', 0):8d}"
+            f"{r['hull_gap_mm']:8.2f} {r['build_s']:8.2f} {r['decompose_s']:8.2f} "
+            f"{r.get('steps_per_s', 0):8.0f} {r.get('contacts', 0):8d}"
         )
     summary = {
         "objects": len(rows),
@@ -98,6 +101,7 @@ def main() -> None:
         "max_build_s_per_object": max(r["build_s"] for r in rows),
         "median_drop_steps_per_s": statistics.median(r["steps_per_s"] for r in built),
         "min_drop_steps_per_s": min(r["steps_per_s"] for r in built),
+        "max_hull_gap_mm": max(r["hull_gap_mm"] for r in built),
         "all_resting_on_contacts": bool(np.all([r["contacts"] > 0 for r in built])),
     }
     print(json.dumps(summary))

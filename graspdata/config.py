@@ -34,15 +34,24 @@ class StrictModel(BaseModel):
 
 
 class CoacdConfig(StrictModel):
-    """coacd settings; hull and vertex caps bound the MuJoCo step cost.
+    """coacd settings; the hull cap and the reduced hulls bound the MuJoCo step cost.
 
-    The measured step rate depends on vertices per hull more than on hull
-    count (``docs/benchmarks.md``), hence ``max_ch_vertex`` is small.
+    Each hull keeps only the vertices that ``hull_tolerance_m`` needs, so the collision
+    model covers the mesh within about that (``hull_gap_m``); ``max_ch_vertex`` is a
+    backstop. Step rates and gaps are in ``docs/benchmarks.md`` (Objects).
     """
 
     threshold: float = Field(0.08, gt=0.0, le=1.0, description="concavity threshold")
     max_convex_hull: int = Field(16, ge=1, le=256)
-    max_ch_vertex: int = Field(64, ge=8, le=256)
+    max_ch_vertex: int = Field(
+        256, ge=8, le=1024, description="most vertices a reduced hull may keep"
+    )
+    hull_tolerance_m: float = Field(
+        0.0005,
+        ge=0.0,
+        le=0.01,
+        description="a hull keeps adding its vertices until none is farther outside (m)",
+    )
     preprocess_resolution: int = Field(40, ge=10, le=200)
     resolution: int = Field(2000, ge=100, le=100000)
     mcts_iterations: int = Field(100, ge=10, le=1000)

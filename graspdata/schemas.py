@@ -44,10 +44,16 @@ def load_schema(name: str) -> dict[str, Any]:
     return json.loads((schemas_dir() / f"{name}.schema.json").read_text())
 
 
-def arrow_schema(name: str) -> pa.Schema:
-    """The Arrow schema of a table, in the property order of its JSON Schema."""
+def arrow_schema(name: str, format_version: str | None = None) -> pa.Schema:
+    """The Arrow schema of a table, in the property order of its JSON Schema.
+
+    With ``format_version`` (a release's), columns that a later format added
+    (``x-since-format``) are left out: the schema that release was written with.
+    """
     fields = []
     for column, spec in load_schema(name)["properties"].items():
+        if not _in_format(spec, format_version):
+            continue
         fields.append(
             pa.field(
                 column, arrow_type(spec["x-arrow-type"]), nullable=spec.get("x-nullable", True)
@@ -56,10 +62,26 @@ def arrow_schema(name: str) -> pa.Schema:
     return pa.schema(fields)
 
 
-def table_problems(table: pa.Table, name: str, max_rows: int | None = None) -> list[str]:
-    """Every way ``table`` breaks schema ``name``: column types, then row rules."""
+def _in_format(spec: dict[str, Any], format_version: str | None) -> bool:
+    since = spec.get("x-since-format")
+    if since is None or format_version is None:
+        return True
+    return _version_key(format_version) >= _version_key(since)
+
+
+def _version_key(version: str) -> tuple[int, ...]:
+    return tuple(int(part) for part in version.split("+")[0].split("-")[0].split("."))
+
+
+def table_problems(
+    table: pa.Table, name: str, max_rows: int | None = None, format_version: str | None = None
+) -> list[str]:
+    """Every way ``table`` breaks schema ``name``: column types, then row rules.
+
+    ``format_version``: as in ``arrow_schema``, for a release written by an earlier format.
+    """
     problems = []
-    expected = arrow_schema(name)
+    expected = arrow_schema(name, format_version)
     if table.schema.names != expected.names:
         problems.append(f"columns {table.schema.names} != schema {expected.names}")
     for field in expected:

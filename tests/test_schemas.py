@@ -61,3 +61,11 @@ def test_arrow_types_parse():
     with pytest.raises(ValueError, match="unknown x-arrow-type"):
         arrow_type("complex128")
     assert arrow_schema("objects").field("object_id").nullable is False
+
+
+def test_a_column_a_later_format_added_is_not_asked_of_an_earlier_release():
+    assert "hull_gap_m" in arrow_schema("release-objects").names
+    assert "hull_gap_m" in arrow_schema("release-objects", "3.1.0").names
+    assert "hull_gap_m" in arrow_schema("release-objects", "4.0.0").names
+    assert "hull_gap_m" not in arrow_schema("release-objects", "3.0.0").names
+    assert "hull_gap_m" not in arrow_schema("release-objects", "2.0.0").names

@@ -40,9 +40,14 @@ class RuleViolation:
     count: int
 
 
-def arrow_schema_problems(schema: pa.Schema, name: str) -> list[str]:
-    """Column names, order, types and nullability of ``schema`` against table ``name``."""
-    expected = arrow_schema(name)
+def arrow_schema_problems(
+    schema: pa.Schema, name: str, format_version: str | None = None
+) -> list[str]:
+    """Column names, order, types and nullability of ``schema`` against table ``name``.
+
+    ``format_version``: the release's, so columns a later format added are not asked for.
+    """
+    expected = arrow_schema(name, format_version)
     problems = []
     if schema.names != expected.names:
         missing = [n for n in expected.names if n not in schema.names]

@@ -60,18 +60,21 @@ _PER_PART_CHECKS = (
 )
 
 
-def _read_objects(root: Path, report: CheckReport) -> dict[str, dict[str, Any]] | None:
+def _read_objects(
+    root: Path, report: CheckReport, format_version: str
+) -> dict[str, dict[str, Any]] | None:
     """objects.parquet rows by object_id, in file order; None when unusable."""
     path = root / layout.OBJECTS_TABLE
     if not path.is_file():
         return None
     table = pq.read_table(path)
-    problems = arrow_schema_problems(table.schema, layout.OBJECTS_SCHEMA)
-    if not problems:
-        problems = table_problems(table, layout.OBJECTS_SCHEMA)
+    columns = arrow_schema_problems(table.schema, layout.OBJECTS_SCHEMA, format_version)
+    problems = columns or table_problems(
+        table, layout.OBJECTS_SCHEMA, format_version=format_version
+    )
     for problem in problems:
         report.add("table-schemas", layout.OBJECTS_TABLE, problem)
-    if arrow_schema_problems(table.schema, layout.OBJECTS_SCHEMA):
+    if columns:
         return None
     return {row["object_id"]: row for row in table.to_pylist()}
 
@@ -214,7 +217,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
         return
     objects = None
     with report.guard("table-schemas", layout.OBJECTS_TABLE):
-        objects = _read_objects(root, report)
+        objects = _read_objects(root, report, manifest.format_version)
     if objects is None:
         for check in ("experience-order", "clouds", "assets"):
             report.skip(check, "objects.parquet is missing or unreadable")

@@ -1,15 +1,18 @@
-"""Convex decomposition with coacd, capped for simulation speed.
+"""Convex decomposition with coacd, with hulls reduced to the vertices they need.
 
-MuJoCo collides convex hulls; its step rate falls with vertices per hull more
-than with hull count, so each hull keeps at most ``max_ch_vertex`` vertices and
-their number is capped by ``max_convex_hull``. A (nearly) convex mesh is asked
-for a single hull, which takes coacd a fraction of a second.
+MuJoCo collides convex hulls; its step cost grows with vertices per hull, so each
+coacd hull is reduced to a subset of its own vertices, at most ``max_ch_vertex``,
+and the number of hulls is capped by ``max_convex_hull``. A (nearly) convex mesh
+is asked for a single hull, which takes coacd a fraction of a second.
 
-Hull vertices are reduced by farthest-point selection among the hull's own
-vertices rather than by coacd's decimation: on a sphere with a 64-vertex cap the
-reduced hull keeps 91 % of the volume against coacd's 87 % (32 vertices: 81 % vs
-75 %), so the collision shape stays closer to the visual surface that the
-penetration metrics use.
+The subset is chosen by the error it leaves, not by spacing: starting from a few
+extreme vertices, the vertex farthest outside the current reduced hull is added
+until none is more than ``hull_tolerance_m`` outside it. A subset's hull lies
+inside the full hull, so fingers that settle on it sit inside the mesh by at most
+that much; ``hull_gap_m`` measures the result, the largest distance from the mesh
+surface to the union of the hulls (recorded per object). Farthest-point spacing,
+used before, left smooth objects 2-5 mm outside a 64-vertex hull
+(``docs/benchmarks.md``, Objects).
 """
 
 from __future__ import annotations
@@ -18,9 +21,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from scipy.spatial import cKDTree
 
 from graspdata.config import CoacdConfig
 from graspdata.objects.pointcloud import farthest_point_indices
+
+# Vertices a reduced hull starts from (spread by farthest-point order), then grows.
+SEED_VERTICES = 8
+# A point this close outside a hull's face plane counts as on it (float noise, m).
+INSIDE_SLACK_M = 1e-9
 
 
 @dataclass(frozen=True)
@@ -44,16 +53,90 @@ def is_nearly_convex(mesh: trimesh.Trimesh, volume_ratio: float) -> bool:
     return float(mesh.volume) >= volume_ratio * float(mesh.convex_hull.volume)
 
 
-def reduce_hull(vertices: np.ndarray, max_vertices: int) -> trimesh.Trimesh:
-    """Convex hull of at most ``max_vertices`` well-spread points of ``vertices``."""
+def reduce_hull(
+    vertices: np.ndarray, max_vertices: int, tolerance_m: float = 0.0
+) -> trimesh.Trimesh:
+    """Hull of the fewest of ``vertices`` (at most ``max_vertices``) within ``tolerance_m``.
+
+    Greedy: the vertex farthest outside the reduced hull (by its largest face-plane
+    distance) joins it, until every vertex of the full hull is within ``tolerance_m``
+    of a face plane or the cap is reached.
+    """
     hull = trimesh.convex.convex_hull(np.asarray(vertices, dtype=np.float64))
-    if len(hull.vertices) <= max_vertices:
-        return hull
     points = np.asarray(hull.vertices)
     start = int(np.argmax(np.linalg.norm(points - points.mean(axis=0), axis=1)))
-    order = np.roll(np.arange(len(points)), -start)  # FPS starts at the most extreme vertex
-    keep = order[farthest_point_indices(points[order], max_vertices)]
-    return trimesh.convex.convex_hull(points[keep])
+    order = np.roll(np.arange(len(points)), -start)  # spread seeds from the most extreme
+    keep = list(order[farthest_point_indices(points[order], min(SEED_VERTICES, max_vertices))])
+    reduced = trimesh.convex.convex_hull(points[keep])
+    while len(keep) < min(max_vertices, len(points)):
+        excess = _plane_excess(reduced, points)
+        excess[keep] = -np.inf
+        farthest = int(np.argmax(excess))
+        if excess[farthest] <= tolerance_m:
+            break
+        keep.append(farthest)
+        reduced = trimesh.convex.convex_hull(points[keep])
+    return reduced
+
+
+def _plane_excess(hull: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Each point's largest signed distance to a face plane of ``hull`` (> 0 outside, m)."""
+    normals = np.asarray(hull.face_normals)
+    offsets = np.einsum("ij,ij->i", normals, np.asarray(hull.triangles_center))
+    return (points @ normals.T - offsets).max(axis=1)
+
+
+def hull_gap_m(
+    mesh: trimesh.Trimesh, hulls: list[trimesh.Trimesh], samples: int = 20_000, seed: int = 0
+) -> float:
+    """Largest distance (m) from the mesh surface to the union of ``hulls``.
+
+    Over the mesh vertices and ``samples`` seeded surface points; a point inside any
+    hull counts 0, one outside all of them its distance to the nearest hull. Exact
+    distances are computed only where bounds leave the answer open: a hull's face-plane
+    excess is a lower bound of the distance to it, the nearest hull vertex an upper one.
+    """
+    surface, _ = trimesh.sample.sample_surface(mesh, samples, seed=np.random.default_rng(seed))
+    points = np.vstack([np.asarray(mesh.vertices), np.asarray(surface)])
+    lower = np.stack([_plane_excess(hull, points) for hull in hulls], axis=1)
+    outside = (lower > INSIDE_SLACK_M).all(axis=1)
+    if not outside.any():
+        return 0.0
+    points, lower = points[outside], np.maximum(lower[outside], 0.0)
+    upper = np.stack(
+        [cKDTree(np.asarray(hull.vertices)).query(points)[0] for hull in hulls], axis=1
+    ).min(axis=1)
+    known_m = float(lower.min(axis=1).max())  # the gap is at least this
+    open_points = upper > known_m
+    distance = upper.copy()
+    for index, hull in enumerate(hulls):
+        ask = np.flatnonzero(open_points & (lower[:, index] < distance))
+        if not len(ask):
+            continue
+        exact = _distance_through_face(hull, points[ask])
+        hard = np.isnan(exact)
+        if hard.any():
+            _, exact[hard], _ = trimesh.proximity.closest_point(hull, points[ask[hard]])
+        distance[ask] = np.minimum(distance[ask], exact)
+    return max(known_m, float(distance[open_points].max(initial=0.0)))
+
+
+def _distance_through_face(hull: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Exact distance (m) of outside ``points`` to a convex ``hull``, or NaN where unknown.
+
+    When a point's projection onto the plane it is farthest outside of falls within
+    that face, the projection is the closest point of the hull and the plane excess
+    is the distance; the rest (beyond an edge or a vertex) are left to the caller.
+    """
+    normals = np.asarray(hull.face_normals)
+    triangles = np.asarray(hull.triangles)
+    excess = points @ normals.T - np.einsum("ij,ij->i", normals, triangles[:, 0])
+    face = np.argmax(excess, axis=1)
+    height = excess[np.arange(len(points)), face]
+    projected = points - height[:, None] * normals[face]
+    barycentric = trimesh.triangles.points_to_barycentric(triangles[face], projected)
+    inside = (barycentric >= -1e-12).all(axis=1)
+    return np.where(inside, height, np.nan)
 
 
 def decompose(mesh: trimesh.Trimesh, config: CoacdConfig, seed: int = 0) -> Decomposition:
@@ -73,7 +156,7 @@ def decompose(mesh: trimesh.Trimesh, config: CoacdConfig, seed: int = 0) -> Deco
     )
     hulls = []
     for vertices, _faces in parts:
-        hull = reduce_hull(vertices, config.max_ch_vertex)
+        hull = reduce_hull(vertices, config.max_ch_vertex, config.hull_tolerance_m)
         if hull.volume > 0:
             hulls.append(hull)
     if not hulls:

@@ -21,7 +21,7 @@ import trimesh
 
 from graspdata.atomic import atomic_dir, sha256_bytes, sha256_json
 from graspdata.config import ProcessingConfig
-from graspdata.objects.decomposition import decompose
+from graspdata.objects.decomposition import decompose, hull_gap_m
 from graspdata.objects.mjcf import MJCF_NAME, VISUAL_MESH, hull_file_name, object_mjcf
 from graspdata.objects.pointcloud import sample_surface_cloud
 from graspdata.objects.repair import MeshRejected, validate_and_repair
@@ -30,7 +30,7 @@ from graspdata.objects.sources import ObjectSource, read_raw_mesh
 # Bump when processing changes its output for the same input: invalidates caches.
 # 2: vertices merged by position (textured OBJ seams), closing zero-area faces kept,
 # checks against the source, given scales.
-PROCESSING_VERSION = 2
+PROCESSING_VERSION = 3
 META_NAME = "meta.json"
 CLOUD_NAME = "cloud.npz"
 
@@ -84,6 +84,7 @@ def empty_record(source: ObjectSource) -> dict[str, Any]:
         "n_hulls": None,
         "hull_vertices": None,
         "hull_volume_ratio": None,
+        "hull_gap_m": None,
         "n_points": None,
         "status": "rejected",
         "error": None,
@@ -179,6 +180,7 @@ def _build(job: ObjectJob, record: dict[str, Any], data: bytes, file_type: str) 
         n_hulls=len(decomposition.hulls),
         hull_vertices=decomposition.hull_vertex_counts,
         hull_volume_ratio=decomposition.volume_ratio(float(mesh.volume)),
+        hull_gap_m=hull_gap_m(mesh, decomposition.hulls, seed=_cloud_seed(record["cache_key"])),
         n_points=len(points),
         status="repaired" if repaired.repaired else "ok",
         error="; ".join(repaired.notes) if repaired.notes else None,

@@ -242,6 +242,22 @@ def _settings(params: Mapping[str, Any], limit: int = 16) -> str:
     return ", ".join(items[:limit]) + more if items else "none recorded"
 
 
+def _hull_gap(objects: Sequence[Mapping[str, Any]]) -> str:
+    """The worst mesh-to-hull gap of the kept objects, where the release measured it."""
+    gaps = [
+        (row["hull_gap_m"], row["object_id"])
+        for row in objects
+        if row.get("kept") and row.get("hull_gap_m") is not None
+    ]
+    if not gaps:
+        return ""
+    gap_m, object_id = max(gaps)
+    return (
+        f" The mesh surface is at most {gap_m * 1000:.2f} mm outside the hulls "
+        f"(`hull_gap_m`, largest on `{object_id}`)."
+    )
+
+
 def _datasheet(facts: CardFacts) -> str:
     m = facts.manifest
     counts, hand, split = m["counts"], m["hand"], m["split"]
@@ -297,7 +313,8 @@ def _datasheet(facts: CardFacts) -> str:
         "- Object meshes were validated and repaired, centred at the centre of mass and "
         "decomposed into convex hulls for collision (object stage; statuses: "
         + ", ".join(f"{s} {n}" for s, n in sorted(statuses.items()))
-        + ").",
+        + ")."
+        + _hull_gap(facts.objects),
         f"- Objects need at least {m['filter']['min_successes']} successful grasp(s) and a "
         f"yield of at least {m['filter']['min_yield']:g}; {counts['objects_dropped']} of "
         f"{counts['objects_total']} were dropped, each with its reason in `{OBJECTS_TABLE}`.",

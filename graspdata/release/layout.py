@@ -12,8 +12,9 @@ from pathlib import Path
 # Bump the major version when a reader of the previous layout would misread a release.
 # 2.0.0: one row group per (object, split) instead of one per object.
 # 3.0.0: the manifest names its kind ("kind": "grasps"); the files are unchanged.
+# 3.1.0: objects.parquet gains hull_gap_m (a 3.0 reader that ignores columns reads it).
 KIND = "grasps"
-FORMAT_VERSION = "3.0.0"
+FORMAT_VERSION = "3.1.0"
 
 # Where releases and data card copies go unless told: folders of the current directory.
 DEFAULT_RELEASES_DIR = Path("releases")

@@ -6,6 +6,8 @@ from a published release is never edited in memory.
 
 Format history (``format_version``; the reader upgrades older manifests on read):
 
+- 3.1.0 adds ``hull_gap_m`` to ``objects.parquet`` (columns a format added carry
+  ``x-since-format`` in their schema; earlier releases are checked without them).
 - 3.0.0 names its release kind: ``"kind": "grasps"``. Nothing else changed.
 - 2.0.0 had no ``kind`` field; it is read as ``kind = "grasps"``.
 """

@@ -71,6 +71,8 @@ def test_nonconvex_object_gets_several_capped_hulls(tmp_path, fast_processing):
     assert 2 <= record["n_hulls"] <= fast_processing.coacd.max_convex_hull
     assert max(record["hull_vertices"]) <= fast_processing.coacd.max_ch_vertex
     assert 0.8 < record["hull_volume_ratio"] < 1.2
+    # coacd's own hulls fit within ~0.1 mm; reduction adds at most the tolerance
+    assert record["hull_gap_m"] <= fast_processing.coacd.hull_tolerance_m + 0.0005
 
 
 def test_dropped_object_comes_to_rest_on_its_hulls(tmp_path, fast_processing):

@@ -27,7 +27,9 @@ def test_release_objects_schema_extends_the_object_table():
     names = list(release["properties"])
     assert names[: len(objects["properties"])] == list(objects["properties"])
     for name, spec in objects["properties"].items():
-        assert release["properties"][name] == spec, name
+        released = dict(release["properties"][name])
+        released.pop("x-since-format", None)  # the release format that added the column
+        assert released == spec, name
 
 
 def test_checker_column_lists_match_the_schema_rules():
