@@ -51,7 +51,16 @@ class SimParams:
     - close: a cosine ramp of the position targets over ``close_duration_s``; damping caps
       the fingers near the published 3.14 rad/s, so they arrive during the settle, which
       ends once object and fingers are still (``stable_*``), within ``settle_*``.
-    - gravity: on for ``gravity_min_s`` at least, ``gravity_max_s`` at most, ending once still.
+    - no-slip solver (``noslip_iterations`` 2, as DexGraspBench): MuJoCo's soft friction
+      lets a loaded contact creep inside its friction cone, so without it held objects
+      crept out 1-3 s after settling; with it a 3 s hold keeps 391 of the quickstart's
+      2400 candidates instead of 310. It costs about 20 % per step.
+    - gravity: on for ``gravity_min_s`` at least; it ends once the object moves slower
+      than ``gravity_stable_speed_mps`` (2 mm/s), or after ``gravity_max_s`` (1.5 s). A
+      grasp that still creeps is held the whole 1.5 s before the shake, which catches the
+      slow slips an independent hold test found 0.85-1.0 s after settling. Against a 3 s
+      hold, 12 % of successes still drop (22 % with the earlier 0.3 s, 1 cm/s phase), for
+      1.14x the steps per trial (``benchmarks/slip_hold.py``, ``docs/benchmarks.md``).
     - shake: the wrist moves along the hand's approach, reference and third axis at once,
       at ``shake_frequencies_hz`` with one peak acceleration (7 m/s², the prototype's
       ±2 cm at 3 Hz; amplitudes 19.7, 11.1, 7.1 mm). Distinct frequencies make the
@@ -79,7 +88,7 @@ class SimParams:
     solver_tolerance: float = 1e-8
     ls_iterations: int = 50
     impratio: float = 10.0
-    noslip_iterations: int = 0
+    noslip_iterations: int = 2
     ccd_tolerance: float = 1e-6
     ccd_iterations: int = 50
     contact_solref: tuple[float, float] = (0.005, 1.0)
@@ -100,7 +109,7 @@ class SimParams:
     settle_max_s: float = 0.15
     # --- step 2: gravity ----------------------------------------------------------
     gravity_min_s: float = 0.1
-    gravity_max_s: float = 0.3
+    gravity_max_s: float = 1.5
     # --- step 3: shake ----------------------------------------------------------------
     shake_frequencies_hz: tuple[float, float, float] = (3.0, 4.0, 5.0)
     shake_peak_acceleration_mps2: float = 7.0
@@ -110,6 +119,7 @@ class SimParams:
     drop_translation_m: float = 0.02
     drop_rotation_rad: float = 0.2618
     stable_speed_mps: float = 0.01
+    gravity_stable_speed_mps: float = 0.002
     stable_angular_speed_radps: float = 0.2
     stable_joint_speed_radps: float = 0.2
     no_contact_drift_m: float = 1e-4

@@ -302,7 +302,8 @@ class _Trial:
         self.data.xfrc_applied[self.scene.object_body_id, 2] = 0.0
         min_steps = params.steps(params.gravity_min_s)
         outcome = self._advance(
-            params.steps(params.gravity_max_s), self._held_and_settled(min_steps)
+            params.steps(params.gravity_max_s),
+            self._held_and_settled(min_steps, params.gravity_stable_speed_mps),
         )
         self._record_drift(Phase.GRAVITY)
         return _Check.DONE if outcome is _Check.CONTINUE else outcome
@@ -412,8 +413,11 @@ class _Trial:
         return _Check.CONTINUE
 
     def _settled_after(self, min_steps: int) -> Callable[[int], _Check]:
+        speed_mps = self.params.stable_speed_mps
+
         def check(steps_done: int) -> _Check:
-            return _Check.DONE if steps_done >= min_steps and self._is_still() else _Check.CONTINUE
+            done = steps_done >= min_steps and self._is_still(speed_mps)
+            return _Check.DONE if done else _Check.CONTINUE
 
         return check
 
@@ -424,20 +428,24 @@ class _Trial:
             return _Check.FAILED
         return _Check.CONTINUE
 
-    def _held_and_settled(self, min_steps: int) -> Callable[[int], _Check]:
+    def _held_and_settled(self, min_steps: int, speed_mps: float) -> Callable[[int], _Check]:
         def check(steps_done: int) -> _Check:
             if self._held(steps_done) is _Check.FAILED:
                 return _Check.FAILED
-            return _Check.DONE if steps_done >= min_steps and self._is_still() else _Check.CONTINUE
+            done = steps_done >= min_steps and self._is_still(speed_mps)
+            return _Check.DONE if done else _Check.CONTINUE
 
         return check
 
-    def _is_still(self) -> bool:
-        """Object and fingers at rest (the wrist is not moving in the phases that ask)."""
+    def _is_still(self, speed_mps: float) -> bool:
+        """Object slower than ``speed_mps``, and it and the fingers not turning.
+
+        The wrist is not moving in the phases that ask.
+        """
         params, qvel, scene = self.params, self.data.qvel, self.scene
         adr = scene.object_dof_adr
         return (
-            np.linalg.norm(qvel[adr : adr + 3]) < params.stable_speed_mps
+            np.linalg.norm(qvel[adr : adr + 3]) < speed_mps
             and np.linalg.norm(qvel[adr + 3 : adr + 6]) < params.stable_angular_speed_radps
             and np.abs(qvel[scene.joint_dof_adr]).max() < params.stable_joint_speed_radps
         )

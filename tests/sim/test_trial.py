@@ -70,6 +70,30 @@ def test_the_same_grasp_around_a_5_kg_object_fails(hand, params, heavy_object):
     assert result.settled_theta_rad is not None  # it closed, then gravity won
 
 
+@pytest.mark.parametrize("mass_kg", [0.6, 0.8, 1.0, 1.2, 1.6])
+def test_the_label_is_the_label_of_a_3_s_hold(hand, params, mass_kg):
+    """Slow slip: a can that creeps out of the hand within 3 s must not be a success.
+
+    Under the earlier gravity phase (soft friction, 0.3 s at most) the 0.6-1.0 kg cans
+    passed and then slid out 1-3 s later.
+    """
+    held_3_s = dataclasses.replace(params, gravity_min_s=3.0, gravity_max_s=3.0)
+    trial = run_trial(build_scene(hand, can_spec(mass_kg=mass_kg), params), wrap_candidate(hand))
+    long = run_trial(build_scene(hand, can_spec(mass_kg=mass_kg), held_3_s), wrap_candidate(hand))
+    assert trial.success == long.success
+
+
+def test_the_gravity_phase_ends_once_the_object_is_slower_than_its_threshold(
+    hand, params, wrap_result
+):
+    """The 0.2 kg can settles slowly (2.4 mm/s after 1.4 s): held the whole 1.5 s by default;
+    with a 5 cm/s threshold its phase ends once the fingers stop too (0.2 rad/s, ~0.8 s)."""
+    lax = dataclasses.replace(params, gravity_stable_speed_mps=0.05)
+    quick = run_trial(build_scene(hand, can_spec(mass_kg=0.2), lax), wrap_candidate(hand))
+    assert quick.success and wrap_result.success
+    assert wrap_result.steps - quick.steps >= params.steps(0.5)
+
+
 def test_a_pregrasp_inside_the_object_is_rejected(hand, light_can):
     inside = dataclasses.replace(wrap_candidate(hand), wrist_pos_m=(0.0, 0.0, 0.0))
     result = run_trial(light_can, inside)
