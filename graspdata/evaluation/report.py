@@ -25,25 +25,11 @@ import pyarrow as pa
 
 from graspdata.atomic import write_bytes_atomic, write_json_atomic
 from graspdata.release.datacard import markdown_table, save_png
+from graspdata.sim.diversity import ENTROPY_BINS, joint_entropy
 
-ENTROPY_BINS = 100
 SUMMARY = "summary.json"
 REPORT = "report.md"
 PLOTS = {"success_by_object": "plots/success_by_object.png", "depth": "plots/penetration.png"}
-
-
-def joint_entropy(theta: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[float]:
-    """Per joint: entropy (nats) of ``theta``'s histogram over ``ENTROPY_BINS`` bins."""
-    entropies = []
-    for j in range(len(lower)):
-        if len(theta) == 0 or upper[j] <= lower[j]:
-            entropies.append(0.0)
-            continue
-        inside = np.clip(theta[:, j], lower[j], upper[j])  # as simulated (clipped on entry)
-        counts, _ = np.histogram(inside, ENTROPY_BINS, range=(lower[j], upper[j]))
-        p = counts[counts > 0] / counts.sum()
-        entropies.append(float(-(p * np.log(p)).sum()))
-    return entropies
 
 
 def _mean(values: Sequence[float | None]) -> float | None:
