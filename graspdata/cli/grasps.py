@@ -75,7 +75,11 @@ def simulate(
     ),
     penetration: bool = typer.Option(True, help="Measure penetration depth and volume."),
     audit: int = typer.Option(
-        0, "--audit", min=0, help="Re-run N random trials at half the timestep; report agreement."
+        0,
+        "--audit",
+        min=0,
+        help="Re-run N random trials at half the timestep and hold N random successes with "
+        "the hand fixed (1 s, palm down and up); report agreement.",
     ),
     workers: int | None = WorkersOption,
     executor_kind: str = ExecutorOption,
@@ -83,7 +87,7 @@ def simulate(
 ) -> None:
     """Validate every candidate of WORKDIR in MuJoCo (cached per object)."""
     from graspdata.config import ConfigError, parse_config
-    from graspdata.sim.audit import format_audit
+    from graspdata.sim.audit import format_audit, format_hold_audit
     from graspdata.sim.stage import format_success_by_family, success_by_family
 
     data = {
@@ -111,6 +115,7 @@ def simulate(
     out.print(f"success by family: {by_family}", soft_wrap=True, highlight=False)
     if summary.audit is not None:
         out.print(format_audit(summary.audit), soft_wrap=True, highlight=False)
+        out.print(format_hold_audit(summary.audit["hold"]), soft_wrap=True, highlight=False)
     if summary.failures:
         raise fail(f"simulation failed for {len(summary.failures)} object(s): {summary.failures}")
 

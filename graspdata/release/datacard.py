@@ -242,6 +242,27 @@ def _settings(params: Mapping[str, Any], limit: int = 16) -> str:
     return ", ".join(items[:limit]) + more if items else "none recorded"
 
 
+def _audit_lines(audit: Mapping[str, Any] | None) -> list[str]:
+    """The label audits (half timestep; hold with the hand fixed), where they were run."""
+    keys = ("n_trials", "audit_timestep_s", "n_success_agree", "n_label_agree")
+    if not audit or not all(audit.get(k) is not None for k in keys) or not audit["n_trials"]:
+        return []
+    lines = [
+        f"- Label audit: {audit['n_trials']} random trials re-run at half the timestep "
+        f"({audit['audit_timestep_s']:g} s); success labels agree on "
+        f"{audit['n_success_agree']}, full labels (with failure reason) on "
+        f"{audit['n_label_agree']}."
+    ]
+    hold = audit.get("hold")
+    if hold:
+        lines.append(
+            f"- Hold audit: {hold['n_grasps']} random successes re-simulated from rest with "
+            f"the hand fixed for {hold['duration_s']:g} s: {hold['n_held_palm_down']} held "
+            f"palm down, {hold['n_held_palm_up']} palm up."
+        )
+    return lines
+
+
 def _hull_gap(objects: Sequence[Mapping[str, Any]]) -> str:
     """The worst mesh-to-hull gap of the kept objects, where the release measured it."""
     gaps = [
@@ -318,6 +339,7 @@ def _datasheet(facts: CardFacts) -> str:
         f"- Objects need at least {m['filter']['min_successes']} successful grasp(s) and a "
         f"yield of at least {m['filter']['min_yield']:g}; {counts['objects_dropped']} of "
         f"{counts['objects_total']} were dropped, each with its reason in `{OBJECTS_TABLE}`.",
+        *_audit_lines(m["simulation"].get("label_audit")),
         "- The raw per-trial files stay in the generating workdir"
         + ("." if split["include_failures"] else "; failed trials are not released."),
         "",

@@ -6,7 +6,8 @@ from a published release is never edited in memory.
 
 Format history (``format_version``; the reader upgrades older manifests on read):
 
-- 3.1.0 adds ``hull_gap_m`` to ``objects.parquet`` (columns a format added carry
+- 3.1.0 adds ``hull_gap_m`` to ``objects.parquet`` and the hold audit to
+  ``simulation.label_audit`` (columns a format added carry
   ``x-since-format`` in their schema; earlier releases are checked without them).
 - 3.0.0 names its release kind: ``"kind": "grasps"``. Nothing else changed.
 - 2.0.0 had no ``kind`` field; it is read as ``kind = "grasps"``.
@@ -69,8 +70,20 @@ class Software(_Model):
     zarr: NonEmpty
 
 
+class HoldAudit(_Model):
+    """Successes re-simulated from rest with the hand fixed, palm down and palm up."""
+
+    duration_s: Annotated[float, Field(gt=0)]
+    n_grasps: Count
+    n_held_palm_down: Count
+    n_held_palm_up: Count
+    held_fraction_palm_down: Fraction
+    held_fraction_palm_up: Fraction
+
+
 class LabelAudit(_Model):
-    """Trials re-run at half the timestep (``graspdata simulate --audit N``)."""
+    """Trials re-run at half the timestep, and successes held with the hand fixed
+    (``graspdata simulate --audit N``)."""
 
     n_trials: Count
     n_success_agree: Count | None = None
@@ -80,6 +93,7 @@ class LabelAudit(_Model):
     nominal_timestep_s: Annotated[float, Field(gt=0)] | None = None
     audit_timestep_s: Annotated[float, Field(gt=0)] | None = None
     seed: Count | None = None
+    hold: HoldAudit | None = None
 
 
 class Simulation(_Model):

@@ -134,14 +134,24 @@ def _copy_object_assets(root: Path, plan: ReleasePlan) -> list[tuple[np.ndarray,
 
 
 def _label_audit(workdir: Path) -> dict[str, Any]:
-    """The half-timestep label audit of the trials, when one was run (``audit.json``)."""
+    """The label audits of the trials, when they were run (``audit.json``).
+
+    The half-timestep figures, and under ``hold`` the hold test's counts (the dropped
+    grasp ids stay in the workdir's ``audit.json``).
+    """
     path = trials_dir(workdir) / LABEL_AUDIT_NAME
     if not path.is_file():
         return {}
     audit = json.loads(path.read_text())
     keys = ("n_trials", "n_success_agree", "n_label_agree", "agreement_fraction")
     keys += ("success_agreement_fraction", "nominal_timestep_s", "audit_timestep_s", "seed")
-    return {"label_audit": {k: audit[k] for k in keys if k in audit}}
+    summary = {k: audit[k] for k in keys if k in audit}
+    hold = audit.get("hold")
+    if hold and hold.get("n_grasps"):
+        hold_keys = ("duration_s", "n_grasps", "n_held_palm_down", "n_held_palm_up")
+        hold_keys += ("held_fraction_palm_down", "held_fraction_palm_up")
+        summary["hold"] = {k: hold[k] for k in hold_keys}
+    return {"label_audit": summary}
 
 
 def _manifest_core(

@@ -1,4 +1,4 @@
-"""Label robustness: do a trial's labels survive halving the timestep?
+"""Label robustness: do a trial's labels survive halving the timestep, and a plain hold?
 
 A label (success, and the failure reason otherwise) should be a property of the
 grasp, not of the integrator's step size. The audit re-runs a seeded random sample
@@ -10,6 +10,11 @@ is in seconds already, and ``check_every_steps`` is doubled so the drop and stil
 checks fall at the same instants. Checking twice as often would end some trials at a
 transient excursion the nominal run never looks at, a disagreement caused by the
 protocol rather than by the numerics.
+
+The hold audit asks the successes a second, independent question: re-simulated from
+rest with the hand fixed at the settled grasp (no approach, closing or shake), does
+the object stay within the drop thresholds for 1 s with gravity away from the palm
+(palm down) and into it (palm up)? The goal is at least 95 % each way.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ import numpy as np
 
 from graspdata.hands.spec import HandSpec
 from graspdata.sim.scene import build_scene
-from graspdata.sim.trial import FailureReason, TrialInput, TrialResult, run_trial
+from graspdata.sim.trial import FailureReason, TrialInput, TrialResult, hold_test, run_trial
 from graspdata.trial_params import SimParams
 
 
@@ -216,6 +221,99 @@ def _compare(
         n_success_agree=sum(nominal[g].success == audit[g].success for g in grasp_ids),
         n_label_agree=len(grasp_ids) - len(disagreements),
         disagreements=disagreements,
+    )
+
+
+HOLD_SECONDS = 1.0
+
+
+@dataclass(frozen=True)
+class HoldAudit:
+    """Successes re-simulated from rest with the hand fixed, palm down and palm up."""
+
+    duration_s: float
+    n_grasps: int
+    n_held_palm_down: int
+    n_held_palm_up: int
+    dropped_palm_down: tuple[str, ...]
+    dropped_palm_up: tuple[str, ...]
+
+    @property
+    def held_fraction_palm_down(self) -> float:
+        return self.n_held_palm_down / self.n_grasps if self.n_grasps else float("nan")
+
+    @property
+    def held_fraction_palm_up(self) -> float:
+        return self.n_held_palm_up / self.n_grasps if self.n_grasps else float("nan")
+
+    @classmethod
+    def combine(cls, audits: Iterable[HoldAudit]) -> HoldAudit:
+        """One audit from several (e.g. one per object), all of the same duration."""
+        audits = list(audits)
+        if not audits or len({a.duration_s for a in audits}) != 1:
+            raise ValueError("combine needs at least one audit, all of one duration")
+        return cls(
+            duration_s=audits[0].duration_s,
+            n_grasps=sum(a.n_grasps for a in audits),
+            n_held_palm_down=sum(a.n_held_palm_down for a in audits),
+            n_held_palm_up=sum(a.n_held_palm_up for a in audits),
+            dropped_palm_down=tuple(g for a in audits for g in a.dropped_palm_down),
+            dropped_palm_up=tuple(g for a in audits for g in a.dropped_palm_up),
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary, for a run report or a release manifest."""
+        return {
+            "duration_s": self.duration_s,
+            "n_grasps": self.n_grasps,
+            "n_held_palm_down": self.n_held_palm_down,
+            "n_held_palm_up": self.n_held_palm_up,
+            "held_fraction_palm_down": self.held_fraction_palm_down,
+            "held_fraction_palm_up": self.held_fraction_palm_up,
+            "dropped_palm_down": list(self.dropped_palm_down),
+            "dropped_palm_up": list(self.dropped_palm_up),
+        }
+
+
+def audit_holds(
+    hand: HandSpec,
+    object_spec: mujoco.MjSpec,
+    params: SimParams,
+    grasps: Sequence[tuple[str, TrialInput]],
+    duration_s: float = HOLD_SECONDS,
+) -> HoldAudit:
+    """Hold test (``graspdata.sim.trial.hold_test``) of settled grasps of one object.
+
+    ``grasps`` are (grasp id, settled grasp) pairs: the settled wrist pose and θ, with
+    the closing target as ``target_theta_rad`` (``settled_grasp_input`` of a record).
+    """
+    scene = build_scene(hand, object_spec, params)
+    data = mujoco.MjData(scene.model)
+    dropped: dict[bool, list[str]] = {False: [], True: []}
+    for grasp_id, grasp in grasps:
+        for palm_up in (False, True):
+            if not hold_test(scene, grasp, palm_up, duration_s, data).held:
+                dropped[palm_up].append(grasp_id)
+    return HoldAudit(
+        duration_s=duration_s,
+        n_grasps=len(grasps),
+        n_held_palm_down=len(grasps) - len(dropped[False]),
+        n_held_palm_up=len(grasps) - len(dropped[True]),
+        dropped_palm_down=tuple(dropped[False]),
+        dropped_palm_up=tuple(dropped[True]),
+    )
+
+
+def format_hold_audit(report: Mapping[str, object]) -> str:
+    """One line about a hold audit of successes."""
+    if not report.get("n_grasps"):
+        return "hold audit: no successes to audit"
+    n = report["n_grasps"]
+    return (
+        f"hold audit ({report['duration_s']:g} s, hand fixed): {report['n_held_palm_down']}/{n} "
+        f"successes held palm down ({100 * float(report['held_fraction_palm_down']):.1f} %), "
+        f"{report['n_held_palm_up']}/{n} palm up "
+        f"({100 * float(report['held_fraction_palm_up']):.1f} %)"
     )
 
 

@@ -49,6 +49,17 @@ def trial_input(row: dict[str, Any]) -> TrialInput:
     )
 
 
+def settled_grasp_input(row: dict[str, Any]) -> TrialInput:
+    """A trial row's settled grasp (wrist pose, θ) with its closing target, for a hold test."""
+    return TrialInput(
+        wrist_pos_m=tuple(row["wrist_translation"]),
+        wrist_quat_wxyz=tuple(row["wrist_quaternion_wxyz"]),
+        pregrasp_theta_rad=tuple(row["joint_angles"]),
+        target_theta_rad=tuple(row["target_joint_angles"]),
+        seed=int(row["seed"]),
+    )
+
+
 def _float32_list(values: tuple[float, ...] | None) -> list[float] | None:
     return None if values is None else np.asarray(values, dtype=np.float32).tolist()
 

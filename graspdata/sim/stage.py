@@ -33,7 +33,7 @@ from graspdata.sim.chunks import (
     remove_empty_chunks_dir,
     run_chunked,
 )
-from graspdata.sim.object_trials import SimulateJob, trial_input
+from graspdata.sim.object_trials import SimulateJob, settled_grasp_input, trial_input
 from graspdata.stage import (
     Stage,
     StageContext,
@@ -212,9 +212,11 @@ def run_label_audit(
 ) -> dict[str, Any]:
     """Re-run ``n_trials`` seeded random trials of the workdir at half the timestep.
 
-    The nominal labels are the recorded ones; the summary (agreement of the success
-    label and of the full label with its failure reason) is written to
-    ``WORKDIR/trials/audit.json``, from where releases record it.
+    The nominal labels are the recorded ones. Then ``n_trials`` seeded random successes
+    get the hold test (``graspdata.sim.audit.audit_holds``: hand fixed, 1 s, palm down
+    and palm up). The summary (agreement of the success label and of the full label
+    with its failure reason; under ``"hold"`` the successes held each way) is written
+    to ``WORKDIR/trials/audit.json``, from where releases record it.
     """
     from graspdata.sim.audit import LabelAudit, TrialLabel, audit_labels, select_for_audit
 
@@ -236,8 +238,34 @@ def run_label_audit(
         audits.append(audit_labels(hand, spec, params, pairs, nominal_labels=nominal))
     summary = LabelAudit.combine(audits).to_dict() if audits else {"n_trials": 0}
     summary["seed"] = seed
+    summary["hold"] = _hold_audit(workdir, params, hand, records, n_trials, seed)
     write_json_atomic(trials_dir(workdir) / AUDIT_FILE, summary)
     return summary
+
+
+def _hold_audit(
+    workdir: Path,
+    params: SimParams,
+    hand: HandSpec,
+    records: dict[str, dict[str, Any]],
+    n_grasps: int,
+    seed: int,
+) -> dict[str, Any]:
+    """Hold test of ``n_grasps`` seeded random successes, palm down and palm up."""
+    from graspdata.sim.audit import HoldAudit, audit_holds, select_for_audit
+
+    successes = sorted(g for g, row in records.items() if row["success"])
+    chosen = select_for_audit(successes, n_grasps, seed)
+    audits = []
+    for object_id in sorted({records[g]["object_id"] for g in chosen}):
+        pairs = [
+            (g, settled_grasp_input(records[g]))
+            for g in chosen
+            if records[g]["object_id"] == object_id
+        ]
+        spec = load_object_spec(objects_dir(workdir) / object_id)
+        audits.append(audit_holds(hand, spec, params, pairs))
+    return HoldAudit.combine(audits).to_dict() if audits else {"n_grasps": 0}
 
 
 def _run(ctx: StageContext) -> SimulateStageSummary:
@@ -267,7 +295,7 @@ def _run(ctx: StageContext) -> SimulateStageSummary:
         format_success_by_family(success_by_family(ctx.workdir)),
     )
     if config.simulate.audit_trials:
-        from graspdata.sim.audit import format_audit
+        from graspdata.sim.audit import format_audit, format_hold_audit
 
         result.audit = run_label_audit(
             ctx.workdir,
@@ -277,6 +305,7 @@ def _run(ctx: StageContext) -> SimulateStageSummary:
             config.pipeline.seed,
         )
         log.info("simulate: %s", format_audit(result.audit))
+        log.info("simulate: %s", format_hold_audit(result.audit["hold"]))
     for object_id, error in result.failures.items():
         log.warning("simulate failed for %s: %s", object_id, error)
     return result

@@ -167,6 +167,39 @@ def run_trial(
     return _Trial(scene, candidate, data if data is not None else mujoco.MjData(scene.model)).run()
 
 
+@dataclass(frozen=True)
+class HoldResult:
+    """A settled grasp held with the hand fixed: did the object stay, and how far it drifted."""
+
+    held: bool
+    drift_m: float
+    drift_rad: float
+    steps: int
+
+
+def hold_test(
+    scene: Scene,
+    grasp: TrialInput,
+    gravity_toward_palm: bool,
+    duration_s: float = 1.0,
+    data: mujoco.MjData | None = None,
+) -> HoldResult:
+    """Re-simulate a settled grasp from rest, the hand fixed, under gravity for ``duration_s``.
+
+    ``grasp`` is the settled wrist pose and θ (as ``pregrasp_theta_rad``) with the closing
+    target the servos squeeze towards (``target_theta_rad``). Gravity pulls the object
+    away from the palm (``gravity_toward_palm`` False: palm down, the trial's own
+    orientation) or into it (True: palm up). After ``settle_min_s`` held weightless, the
+    object must stay within the trial's drop thresholds of its pose in the hand; the
+    check runs every ``check_every_steps`` and a drop ends the test. An independent
+    check of the labels: no approach, no closing ramp, no shake.
+    """
+    trial = _Trial(scene, grasp, data if data is not None else mujoco.MjData(scene.model))
+    if gravity_toward_palm:
+        trial.turn_palm_up()
+    return trial.hold(duration_s)
+
+
 def pregrasp_penetration(
     scene: Scene, candidate: TrialInput, data: mujoco.MjData
 ) -> tuple[float, set[str]]:
@@ -229,6 +262,29 @@ class _Trial:
             reason = _failure(shake, FailureReason.DROPPED_WHILE_SHAKING)
             return self._result(reason, approach_m, settled, contacts)
         return self._result(None, approach_m, settled, contacts)
+
+    def turn_palm_up(self) -> None:
+        """Turn the scene half over about a horizontal axis: gravity pushes into the palm."""
+        flip = axis_angle_quat(np.array([1.0, 0.0, 0.0]), np.pi)
+        self.world_from_object = multiply(flip, self.world_from_object, normalize=True)
+        self.wrist_start_pos = rotate(flip, self.wrist_start_pos)
+        self.wrist_quat = multiply(flip, self.wrist_quat, normalize=True)
+
+    def hold(self, duration_s: float) -> HoldResult:
+        """``hold_test``'s protocol on this trial's grasp (see there)."""
+        params, data = self.params, self.data
+        self._reset()
+        data.ctrl[self.scene.actuator_ids] = self.target_ctrl
+        settle = self._advance(params.steps(params.settle_min_s), self._no_check)
+        if settle is _Check.UNSTABLE:
+            return HoldResult(False, float("nan"), float("nan"), self.steps)
+        self.reference_pose = self._object_in_hand()
+        self._set_object_hold(False)
+        data.xfrc_applied[self.scene.object_body_id, 2] = 0.0
+        outcome = self._advance(params.steps(duration_s), self._held)
+        drift_m, drift_rad = self._drift_from_reference()
+        self._set_object_hold(False)
+        return HoldResult(outcome is _Check.CONTINUE, drift_m, drift_rad, self.steps)
 
     def _reset(self) -> None:
         scene, data = self.scene, self.data

@@ -166,6 +166,11 @@ def test_label_audit_is_written_and_counted(workdir, tmp_path):
     assert 0 <= report["n_label_agree"] <= report["n_success_agree"] <= 6
     assert report["audit_timestep_s"] == pytest.approx(report["nominal_timestep_s"] / 2)
     assert json.loads((trials_dir(work) / AUDIT_FILE).read_text()) == report
+    hold = report["hold"]
+    n_success = sum(r["success"] for r in _rows(workdir))
+    assert hold["n_grasps"] == min(6, n_success) > 0
+    assert hold["n_held_palm_down"] + len(hold["dropped_palm_down"]) == hold["n_grasps"]
+    assert hold["n_held_palm_up"] + len(hold["dropped_palm_up"]) == hold["n_grasps"]
     again = run_label_audit(work, SimulateStageConfig().sim_params(), "dlr_hit_2", 6, seed=1)
     assert again == report  # seeded sample, deterministic physics
 
@@ -187,6 +192,10 @@ def test_label_audit_is_written_and_counted(workdir, tmp_path):
     recorded = manifest["simulation"]["label_audit"]
     assert recorded["n_trials"] == 6
     assert recorded["success_agreement_fraction"] == report["success_agreement_fraction"]
+    assert recorded["hold"]["n_grasps"] == hold["n_grasps"]
+    assert recorded["hold"]["held_fraction_palm_up"] == hold["held_fraction_palm_up"]
+    card = (tmp_path / "releases/audited/1.0.0/data_card.md").read_text()
+    assert f"- Hold audit: {hold['n_grasps']} random successes" in card
 
 
 def test_show_grasp_draws_a_picture(workdir, tmp_path):

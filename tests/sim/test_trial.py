@@ -11,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from graspdata.hands import get_hand
 from graspdata.sim import FailureReason, SimParams, TrialInput, build_scene, run_trial
+from graspdata.sim.trial import hold_test
 from tests.sim.scenes import box_spec, can_mesh, can_spec, mesh_spec, open_hand, wrap_candidate
 
 DROPPED = {FailureReason.DROPPED_UNDER_GRAVITY, FailureReason.DROPPED_WHILE_SHAKING}
@@ -92,6 +93,44 @@ def test_the_gravity_phase_ends_once_the_object_is_slower_than_its_threshold(
     quick = run_trial(build_scene(hand, can_spec(mass_kg=0.2), lax), wrap_candidate(hand))
     assert quick.success and wrap_result.success
     assert wrap_result.steps - quick.steps >= params.steps(0.5)
+
+
+def _settled(result, candidate):
+    return TrialInput(
+        result.settled_wrist_pos_m,
+        result.settled_wrist_quat_wxyz,
+        result.settled_theta_rad,
+        candidate.target_theta_rad,
+        candidate.seed,
+    )
+
+
+def test_a_held_grasp_holds_with_the_hand_fixed_palm_down_and_up(hand, params, light_can):
+    candidate = wrap_candidate(hand)
+    grasp = _settled(run_trial(light_can, candidate), candidate)
+    for palm_up in (False, True):
+        held = hold_test(light_can, grasp, palm_up, duration_s=1.0)
+        assert held.held and held.drift_m < params.drop_translation_m
+        assert held.steps == params.steps(params.settle_min_s) + params.steps(1.0)
+
+
+def test_a_5_kg_can_falls_out_of_the_fixed_hand_either_way(hand, params):
+    scene = build_scene(hand, can_spec(mass_kg=5.0), params)
+    candidate = wrap_candidate(hand)
+    grasp = _settled(run_trial(scene, candidate), candidate)
+    for palm_up in (False, True):
+        dropped = hold_test(scene, grasp, palm_up, duration_s=1.0)
+        assert not dropped.held and dropped.steps < params.steps(params.settle_min_s + 1.0)
+
+
+def test_palm_up_an_open_hand_carries_a_box_that_palm_down_drops(hand, params):
+    """Only gravity's direction differs: palm down the box falls away, palm up it rests."""
+    scene = build_scene(hand, box_spec(mass_kg=0.2), params)
+    candidate = wrap_candidate(hand, target_theta=open_hand(hand))
+    grasp = _settled(run_trial(scene, candidate), candidate)
+    palm_down, palm_up = (hold_test(scene, grasp, up, duration_s=1.0) for up in (False, True))
+    assert not palm_down.held and palm_down.drift_m > params.drop_translation_m
+    assert palm_up.held
 
 
 def test_a_pregrasp_inside_the_object_is_rejected(hand, light_can):
