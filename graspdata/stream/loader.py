@@ -7,7 +7,8 @@ approach of mosaicml-streaming's ``StreamingDataLoader``). It picks the DataLoad
 arguments that keep the stream's guarantees: ``batch_size=None`` for a batched
 stream; ``batch_size=loader_batch_size`` and ``collate_grasps`` for a per-sample one.
 
-A batched stream's workers send ``batches_per_transfer`` consecutive batches at a time,
+A batched stream's workers send ``batches_per_transfer`` consecutive batches at a time
+(by default about 8 MiB of them, ``default_batches_per_transfer``),
 packed in one shared-memory buffer (``graspdata.stream.transfer``): per batch, the
 trainer's process then only slices views, and with ``pin_memory=True`` the
 DataLoader's pin thread pins each buffer. ``prefetch_factor`` counts batches per
@@ -33,8 +34,26 @@ from graspdata.stream.collate import batch_to_numpy, collate_grasps
 from graspdata.stream.stream import ExperienceStream
 from graspdata.stream.transfer import PackedBatches, TransferChannel
 
-# Samples a worker sends at a time by default (whole batches, at least one).
-TRANSFER_SAMPLES = 8192
+# Bytes a worker sends at a time by default (whole batches, at least one). Larger turns
+# cost fewer hand-offs: at 512 samples a batch, 16 batches a transfer gave 2 persistent
+# workers 0.89-0.94x the in-process rate, 64 gave 1.07x (docs/benchmarks.md).
+TRANSFER_BYTES = 8 << 20
+# A sample's bytes besides clouds: pose, angles, labels, indices, ids (232 B measured).
+SAMPLE_BYTES = 256
+POINT_BYTES = 12  # float32 x, y, z
+
+
+def default_batches_per_transfer(stream: ExperienceStream) -> int:
+    """Whole batches of a batched ``stream`` in about ``TRANSFER_BYTES`` (at least one).
+
+    Estimated from the layout: a cloud of the release's points per batch, or per sample
+    with ``clouds="per_sample"`` (12.6 MB a batch of 512 at 2048 points, so one batch).
+    """
+    assert stream.batch_size is not None
+    cloud_bytes = stream.release.manifest.counts.points_per_cloud * POINT_BYTES
+    clouds = stream.batch_size if stream.clouds == "per_sample" else 1
+    batch_bytes = stream.batch_size * SAMPLE_BYTES + clouds * cloud_bytes
+    return max(1, TRANSFER_BYTES // batch_bytes)
 
 
 class StreamLoader(DataLoader):
@@ -63,7 +82,7 @@ class StreamLoader(DataLoader):
         else:
             batch_size, collate = None, _unchanged
             if in_workers:
-                default = max(1, TRANSFER_SAMPLES // stream.batch_size)
+                default = default_batches_per_transfer(stream)
                 self.batches_per_transfer = batches_per_transfer or default
                 prefetch_batches = kwargs.get("prefetch_factor") or 2
                 kwargs["prefetch_factor"] = -(-prefetch_batches // self.batches_per_transfer)

@@ -348,3 +348,16 @@ def test_persistent_workers_of_two_ranks_share_each_epoch_exactly_once(release):
             assert ids == ids_of(fresh)
             seen += ids
         assert sorted(seen) == everything
+
+
+def test_the_default_transfer_holds_about_8_mib_of_whole_batches(release):
+    from graspdata.stream.loader import TRANSFER_BYTES, default_batches_per_transfer
+
+    points = release.manifest.counts.points_per_cloud
+    per_batch = default_batches_per_transfer(ExperienceStream(release, batch_size=512))
+    per_sample = ExperienceStream(release, batch_size=512, clouds="per_sample")
+    assert 16 <= per_batch <= TRANSFER_BYTES // (512 * 232)
+    # a cloud per sample: one batch of 512 is already 512 clouds of ``points`` xyz floats
+    expected = max(1, TRANSFER_BYTES // (512 * (256 + 12 * points)))
+    assert default_batches_per_transfer(per_sample) == expected
+    assert StreamLoader(per_sample, num_workers=1).batches_per_transfer == expected
