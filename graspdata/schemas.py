@@ -70,7 +70,9 @@ def _in_format(spec: dict[str, Any], format_version: str | None) -> bool:
 
 
 def _version_key(version: str) -> tuple[int, ...]:
-    return tuple(int(part) for part in version.split("+")[0].split("-")[0].split("."))
+    """Semantic-version order: a pre-release (``3.1.0-rc1``) comes before its release."""
+    core, _, pre = version.split("+")[0].partition("-")
+    return (*(int(part) for part in core.split(".")), 0 if pre else 1)
 
 
 def table_problems(

@@ -21,6 +21,8 @@ PREGRASP_TOLERANCE_M = 0.0005
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("elliptic", "pyramidal")
 SOLVERS = ("newton", "cg", "pgs")
+# Fields added after parameter files were first written; absent from a file means None.
+ADDED_FIELDS = frozenset({"gravity_stable_speed_mps"})
 
 
 @dataclass(frozen=True)
@@ -119,7 +121,10 @@ class SimParams:
     drop_translation_m: float = 0.02
     drop_rotation_rad: float = 0.2618
     stable_speed_mps: float = 0.01
-    gravity_stable_speed_mps: float = 0.002
+    # Added with the slow-slip protocol. None: the gravity phase ends at
+    # ``stable_speed_mps``, as it did before; a None is left out of the canonical JSON,
+    # so the parameter files of earlier trials keep their hash and replay as they ran.
+    gravity_stable_speed_mps: float | None = 0.002
     stable_angular_speed_radps: float = 0.2
     stable_joint_speed_radps: float = 0.2
     no_contact_drift_m: float = 1e-4
@@ -138,8 +143,20 @@ class SimParams:
             raise ValueError("SimParams needs timestep_s > 0 and check_every_steps >= 1")
 
     def to_json(self) -> str:
-        """Canonical JSON (sorted keys, no whitespace): what ``params_hash`` digests."""
-        return json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
+        """Canonical JSON (sorted keys, no whitespace): what ``params_hash`` digests.
+
+        Fields added later (``ADDED_FIELDS``) are left out while None, their earlier
+        behaviour.
+        """
+        values = {k: v for k, v in asdict(self).items() if not (k in ADDED_FIELDS and v is None)}
+        return json.dumps(values, sort_keys=True, separators=(",", ":"))
+
+    @property
+    def gravity_still_speed_mps(self) -> float:
+        """The object speed (m/s) under which the gravity phase may end."""
+        if self.gravity_stable_speed_mps is None:
+            return self.stable_speed_mps
+        return self.gravity_stable_speed_mps
 
     def params_hash(self) -> str:
         """sha256 hex digest of ``to_json()``, stable across processes and runs."""
@@ -151,9 +168,14 @@ class SimParams:
 
 
 def sim_params_from_json(text: str) -> SimParams:
-    """``SimParams`` from the JSON that ``SimParams.to_json`` wrote (tuples restored)."""
+    """``SimParams`` from the JSON that ``SimParams.to_json`` wrote (tuples restored).
+
+    A field added later (``ADDED_FIELDS``) that the JSON lacks is None: what an earlier
+    version did, so earlier trials replay as they ran.
+    """
     values = json.loads(text)
-    return SimParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    return SimParams(**{**dict.fromkeys(ADDED_FIELDS - set(values)), **values})
 
 
 def trial_params_payload(params: SimParams) -> dict:

@@ -59,8 +59,11 @@ def reduce_hull(
     """Hull of the fewest of ``vertices`` (at most ``max_vertices``) within ``tolerance_m``.
 
     Greedy: the vertex farthest outside the reduced hull (by its largest face-plane
-    distance) joins it, until every vertex of the full hull is within ``tolerance_m``
-    of a face plane or the cap is reached.
+    distance) joins it while that exceeds ``tolerance_m``. A plane distance is only a
+    lower bound of the distance (near a sharp rim, far below it), so the stop is then
+    checked on exact distances, and the farthest vertex by those joins until every
+    vertex of the full hull is within ``tolerance_m`` of the reduced one, or the cap
+    is reached.
     """
     hull = trimesh.convex.convex_hull(np.asarray(vertices, dtype=np.float64))
     points = np.asarray(hull.vertices)
@@ -73,10 +76,39 @@ def reduce_hull(
         excess[keep] = -np.inf
         farthest = int(np.argmax(excess))
         if excess[farthest] <= tolerance_m:
-            break
+            farthest = _farthest_beyond(reduced, points, keep, excess, tolerance_m)
+            if farthest is None:
+                break
         keep.append(farthest)
         reduced = trimesh.convex.convex_hull(points[keep])
     return reduced
+
+
+def _farthest_beyond(
+    reduced: trimesh.Trimesh,
+    points: np.ndarray,
+    keep: list[int],
+    excess: np.ndarray,
+    tolerance_m: float,
+) -> int | None:
+    """The point farthest (exact distance) from ``reduced`` if beyond ``tolerance_m``, else None.
+
+    Only points outside a face plane whose nearest kept vertex is beyond the tolerance
+    can be (the nearest kept vertex bounds the distance from above).
+    """
+    outside = np.flatnonzero(excess > INSIDE_SLACK_M)
+    if not len(outside):
+        return None
+    upper = cKDTree(points[keep]).query(points[outside])[0]
+    ask = outside[upper > tolerance_m]
+    if not len(ask):
+        return None
+    exact = _distance_through_face(reduced, points[ask])
+    hard = np.isnan(exact)
+    if hard.any():
+        _, exact[hard], _ = trimesh.proximity.closest_point(reduced, points[ask[hard]])
+    best = int(np.argmax(exact))
+    return int(ask[best]) if exact[best] > tolerance_m else None
 
 
 def _plane_excess(hull: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:

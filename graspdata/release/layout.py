@@ -12,7 +12,8 @@ from pathlib import Path
 # Bump the major version when a reader of the previous layout would misread a release.
 # 2.0.0: one row group per (object, split) instead of one per object.
 # 3.0.0: the manifest names its kind ("kind": "grasps"); the files are unchanged.
-# 3.1.0: objects.parquet gains hull_gap_m (a 3.0 reader that ignores columns reads it).
+# 3.1.0: objects.parquet gains hull_gap_m; the label audit gains its hold test. A reader
+# of 3.0 files reads them (a 3.0 checker, which wants the exact columns, does not).
 KIND = "grasps"
 FORMAT_VERSION = "3.1.0"
 

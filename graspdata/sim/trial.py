@@ -277,13 +277,13 @@ class _Trial:
         data.ctrl[self.scene.actuator_ids] = self.target_ctrl
         settle = self._advance(params.steps(params.settle_min_s), self._no_check)
         if settle is _Check.UNSTABLE:
+            self._set_object_hold(False)  # leave the shared model as it was
             return HoldResult(False, float("nan"), float("nan"), self.steps)
         self.reference_pose = self._object_in_hand()
         self._set_object_hold(False)
         data.xfrc_applied[self.scene.object_body_id, 2] = 0.0
         outcome = self._advance(params.steps(duration_s), self._held)
         drift_m, drift_rad = self._drift_from_reference()
-        self._set_object_hold(False)
         return HoldResult(outcome is _Check.CONTINUE, drift_m, drift_rad, self.steps)
 
     def _reset(self) -> None:
@@ -359,7 +359,7 @@ class _Trial:
         min_steps = params.steps(params.gravity_min_s)
         outcome = self._advance(
             params.steps(params.gravity_max_s),
-            self._held_and_settled(min_steps, params.gravity_stable_speed_mps),
+            self._held_and_settled(min_steps, params.gravity_still_speed_mps),
         )
         self._record_drift(Phase.GRAVITY)
         return _Check.DONE if outcome is _Check.CONTINUE else outcome

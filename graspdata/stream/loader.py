@@ -46,12 +46,19 @@ POINT_BYTES = 12  # float32 x, y, z
 def default_batches_per_transfer(stream: ExperienceStream) -> int:
     """Whole batches of a batched ``stream`` in about ``TRANSFER_BYTES`` (at least one).
 
-    Estimated from the layout: a cloud of the release's points per batch, or per sample
-    with ``clouds="per_sample"`` (12.6 MB a batch of 512 at 2048 points, so one batch).
+    Estimated from the layout: a batch holds a cloud of the release's points per
+    experience it spans (two at an ordered stream's experience boundary; up to one per
+    sample in the IID view), or per sample with ``clouds="per_sample"`` (12.6 MB a batch
+    of 512 at 2048 points, so one batch a transfer).
     """
     assert stream.batch_size is not None
     cloud_bytes = stream.release.manifest.counts.points_per_cloud * POINT_BYTES
-    clouds = stream.batch_size if stream.clouds == "per_sample" else 1
+    if stream.clouds == "per_sample":
+        clouds = stream.batch_size
+    elif stream.iid:
+        clouds = min(stream.batch_size, len(stream.experiences))
+    else:
+        clouds = 2
     batch_bytes = stream.batch_size * SAMPLE_BYTES + clouds * cloud_bytes
     return max(1, TRANSFER_BYTES // batch_bytes)
 

@@ -57,3 +57,13 @@ def test_gap_measures_a_shrunken_hull_and_counts_points_inside_any_hull():
     right.apply_translation([0.01, 0, 0])
     union = trimesh.creation.box((0.06, 0.04, 0.04))
     assert hull_gap_m(union, [left, right], samples=4000) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_sharp_rim_is_covered_though_its_face_planes_say_it_is():
+    """A lens: the faces beside a missing rim vertex are nearly parallel to the offset, so the
+    plane distance understates it (the plane stop kept 10 vertices and left a 2.3 mm gap)."""
+    angles = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    rim = np.stack([0.03 * np.cos(angles), 0.03 * np.sin(angles), np.zeros(64)], axis=1)
+    lens = trimesh.convex.convex_hull(np.vstack([rim, [[0, 0, 0.006], [0, 0, -0.006]]]))
+    hull = reduce_hull(lens.vertices, max_vertices=256, tolerance_m=0.0005)
+    assert hull_gap_m(lens, [hull], samples=5000) <= 0.0005 + 1e-9

@@ -361,3 +361,9 @@ def test_the_default_transfer_holds_about_8_mib_of_whole_batches(release):
     expected = max(1, TRANSFER_BYTES // (512 * (256 + 12 * points)))
     assert default_batches_per_transfer(per_sample) == expected
     assert StreamLoader(per_sample, num_workers=1).batches_per_transfer == expected
+    # the IID view mixes experiences: a batch may hold a cloud of each
+    iid = ExperienceStream(release, batch_size=512, iid=True)
+    clouds = min(512, len(iid.experiences))
+    assert default_batches_per_transfer(iid) == max(
+        1, TRANSFER_BYTES // (512 * 256 + clouds * 12 * points)
+    )
