@@ -55,13 +55,13 @@ class SimParams:
       ends once object and fingers are still (``stable_*``), within ``settle_*``.
     - no-slip solver (``noslip_iterations`` 2, as DexGraspBench): MuJoCo's soft friction
       lets a loaded contact creep inside its friction cone, so without it held objects
-      crept out 1-3 s after settling; with it a 3 s hold keeps 391 of the quickstart's
-      2400 candidates instead of 310. It costs about 20 % per step.
+      crept out 1-3 s after settling; with it a 3 s hold keeps 392 of the quickstart's
+      2400 candidates instead of 300. It costs about 20 % per step.
     - gravity: on for ``gravity_min_s`` at least; it ends once the object moves slower
       than ``gravity_stable_speed_mps`` (2 mm/s), or after ``gravity_max_s`` (1.5 s). A
       grasp that still creeps is held the whole 1.5 s before the shake, which catches the
       slow slips an independent hold test found 0.85-1.0 s after settling. Against a 3 s
-      hold, 12 % of successes still drop (22 % with the earlier 0.3 s, 1 cm/s phase), for
+      hold, 11 % of successes still drop (20 % with the earlier 0.3 s, 1 cm/s phase), for
       1.14x the steps per trial (``benchmarks/slip_hold.py``, ``docs/benchmarks.md``).
     - shake: the wrist moves along the hand's approach, reference and third axis at once,
       at ``shake_frequencies_hz`` with one peak acceleration (7 m/s², the prototype's

@@ -30,6 +30,8 @@ from graspdata.objects.pointcloud import farthest_point_indices
 SEED_VERTICES = 8
 # A point this close outside a hull's face plane counts as on it (float noise, m).
 INSIDE_SLACK_M = 1e-9
+# Points per block of the points x faces plane distances (bounds memory on dense meshes).
+PLANE_CHUNK = 8192
 
 
 @dataclass(frozen=True)
@@ -103,19 +105,35 @@ def _farthest_beyond(
     ask = outside[upper > tolerance_m]
     if not len(ask):
         return None
-    exact = _distance_through_face(reduced, points[ask])
-    hard = np.isnan(exact)
-    if hard.any():
-        _, exact[hard], _ = trimesh.proximity.closest_point(reduced, points[ask[hard]])
+    exact = _distances_outside(reduced, points[ask])
     best = int(np.argmax(exact))
     return int(ask[best]) if exact[best] > tolerance_m else None
 
 
 def _plane_excess(hull: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     """Each point's largest signed distance to a face plane of ``hull`` (> 0 outside, m)."""
+    return _farthest_plane(hull, points, np.asarray(hull.triangles_center))[1]
+
+
+def _farthest_plane(
+    hull: trimesh.Trimesh, points: np.ndarray, on_planes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per point: the face whose plane it is farthest outside of, and that signed distance.
+
+    ``on_planes`` holds a point of each face (its centre, or a corner: the two agree
+    to rounding). In chunks of ``PLANE_CHUNK`` points, so a dense mesh (100k vertices
+    against a 500-face hull) does not need a points x faces array of its own size.
+    """
     normals = np.asarray(hull.face_normals)
-    offsets = np.einsum("ij,ij->i", normals, np.asarray(hull.triangles_center))
-    return (points @ normals.T - offsets).max(axis=1)
+    offsets = np.einsum("ij,ij->i", normals, on_planes)
+    faces = np.empty(len(points), dtype=np.intp)
+    excess = np.empty(len(points))
+    for start in range(0, len(points), PLANE_CHUNK):
+        rows = slice(start, start + PLANE_CHUNK)
+        distances = points[rows] @ normals.T - offsets
+        faces[rows] = np.argmax(distances, axis=1)
+        excess[rows] = distances[np.arange(len(distances)), faces[rows]]
+    return faces, excess
 
 
 def hull_gap_m(
@@ -145,30 +163,28 @@ def hull_gap_m(
         ask = np.flatnonzero(open_points & (lower[:, index] < distance))
         if not len(ask):
             continue
-        exact = _distance_through_face(hull, points[ask])
-        hard = np.isnan(exact)
-        if hard.any():
-            _, exact[hard], _ = trimesh.proximity.closest_point(hull, points[ask[hard]])
-        distance[ask] = np.minimum(distance[ask], exact)
+        distance[ask] = np.minimum(distance[ask], _distances_outside(hull, points[ask]))
     return max(known_m, float(distance[open_points].max(initial=0.0)))
 
 
-def _distance_through_face(hull: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
-    """Exact distance (m) of outside ``points`` to a convex ``hull``, or NaN where unknown.
+def _distances_outside(hull: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Exact distance (m) of ``points``, each outside a face plane, to a convex ``hull``.
 
     When a point's projection onto the plane it is farthest outside of falls within
     that face, the projection is the closest point of the hull and the plane excess
-    is the distance; the rest (beyond an edge or a vertex) are left to the caller.
+    is the distance; only the rest (beyond an edge or a vertex) need trimesh's
+    ``closest_point``.
     """
-    normals = np.asarray(hull.face_normals)
-    triangles = np.asarray(hull.triangles)
-    excess = points @ normals.T - np.einsum("ij,ij->i", normals, triangles[:, 0])
-    face = np.argmax(excess, axis=1)
-    height = excess[np.arange(len(points)), face]
-    projected = points - height[:, None] * normals[face]
-    barycentric = trimesh.triangles.points_to_barycentric(triangles[face], projected)
-    inside = (barycentric >= -1e-12).all(axis=1)
-    return np.where(inside, height, np.nan)
+    corners = np.asarray(hull.triangles)
+    face, height = _farthest_plane(hull, points, corners[:, 0])
+    triangles = corners[face]
+    projected = points - height[:, None] * np.asarray(hull.face_normals)[face]
+    barycentric = trimesh.triangles.points_to_barycentric(triangles, projected)
+    distance = height.copy()
+    hard = ~(barycentric >= -1e-12).all(axis=1)
+    if hard.any():
+        _, distance[hard], _ = trimesh.proximity.closest_point(hull, points[hard])
+    return distance
 
 
 def decompose(mesh: trimesh.Trimesh, config: CoacdConfig, seed: int = 0) -> Decomposition:

@@ -274,8 +274,9 @@ def _hull_gap(objects: Sequence[Mapping[str, Any]]) -> str:
         return ""
     gap_m, object_id = max(gaps)
     return (
-        f" The mesh surface is at most {gap_m * 1000:.2f} mm outside the hulls "
-        f"(`hull_gap_m`, largest on `{object_id}`)."
+        f" Measured at the mesh vertices and 20,000 surface samples per object, the mesh "
+        f"is at most {gap_m * 1000:.2f} mm outside the hulls (`hull_gap_m`, largest on "
+        f"`{object_id}`)."
     )
 
 

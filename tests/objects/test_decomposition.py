@@ -67,3 +67,14 @@ def test_a_sharp_rim_is_covered_though_its_face_planes_say_it_is():
     lens = trimesh.convex.convex_hull(np.vstack([rim, [[0, 0, 0.006], [0, 0, -0.006]]]))
     hull = reduce_hull(lens.vertices, max_vertices=256, tolerance_m=0.0005)
     assert hull_gap_m(lens, [hull], samples=5000) <= 0.0005 + 1e-9
+
+
+def test_plane_distances_in_chunks_give_the_same_gap(monkeypatch):
+    from graspdata.objects import decomposition
+
+    sphere = _sphere()
+    hull = reduce_hull(sphere.vertices, max_vertices=64, tolerance_m=0.0)
+    whole = hull_gap_m(sphere, [hull], samples=3000)
+    monkeypatch.setattr(decomposition, "PLANE_CHUNK", 7)  # many chunks, a ragged last one
+    assert hull_gap_m(sphere, [hull], samples=3000) == whole
+    assert len(reduce_hull(sphere.vertices, max_vertices=64).vertices) == len(hull.vertices)
