@@ -200,6 +200,37 @@ def hold_test(
     return trial.hold(duration_s)
 
 
+@dataclass(frozen=True)
+class ApproachPose:
+    """Where a trial's closing starts: the world poses after the approach sweep.
+
+    The object sits at the origin with ``object_quat_wxyz``; θ values are validated
+    (clipped, coupled). For studies of the protocol that need the trial's own start.
+    """
+
+    wrist_pos_m: np.ndarray
+    wrist_quat_wxyz: np.ndarray
+    object_quat_wxyz: np.ndarray
+    pregrasp_theta_rad: np.ndarray
+    target_theta_rad: np.ndarray
+
+
+def approach_pose(scene: Scene, candidate: TrialInput, data: mujoco.MjData) -> ApproachPose | None:
+    """The trial's pose at the end of its approach sweep; None when the pre-grasp collides."""
+    trial = _Trial(scene, candidate, data)
+    trial._reset()
+    if trial._deepest_penetration_m() > scene.params.pregrasp_tolerance_m:
+        return None
+    approach_m = trial._free_approach_distance()
+    return ApproachPose(
+        wrist_pos_m=trial.wrist_start_pos + approach_m * trial._wrist_axis(0),
+        wrist_quat_wxyz=trial.wrist_quat,
+        object_quat_wxyz=trial.world_from_object,
+        pregrasp_theta_rad=_valid_theta(scene, candidate.pregrasp_theta_rad),
+        target_theta_rad=_valid_theta(scene, candidate.target_theta_rad),
+    )
+
+
 def pregrasp_penetration(
     scene: Scene, candidate: TrialInput, data: mujoco.MjData
 ) -> tuple[float, set[str]]:

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from graspdata.hands import get_hand
 from graspdata.sim import FailureReason, SimParams, TrialInput, build_scene, run_trial
-from graspdata.sim.trial import hold_test
+from graspdata.sim.trial import approach_pose, hold_test
 from tests.sim.scenes import box_spec, can_mesh, can_spec, mesh_spec, open_hand, wrap_candidate
 
 DROPPED = {FailureReason.DROPPED_UNDER_GRAVITY, FailureReason.DROPPED_WHILE_SHAKING}
@@ -188,6 +188,23 @@ def test_the_approach_stops_just_short_of_first_contact(hand, params, light_can,
     assert _depth_at(light_can, candidate, hand, stop_m) == 0.0
     beyond_m = stop_m + params.approach_clearance_m + 2 * params.sweep_resolution_m
     assert _depth_at(light_can, candidate, hand, beyond_m) > 0.0
+
+
+def test_approach_pose_is_where_the_trial_starts_closing(hand, light_can, wrap_result):
+    candidate = wrap_candidate(hand)
+    data = mujoco.MjData(light_can.model)
+    pose = approach_pose(light_can, candidate, data)
+    assert pose is not None
+    # the pose in the object frame: the pre-grasp moved along its palm normal by the approach
+    rotation = Rotation.from_quat(pose.object_quat_wxyz, scalar_first=True).inv()
+    in_object = rotation.apply(pose.wrist_pos_m)
+    moved_m = np.linalg.norm(in_object - np.asarray(candidate.wrist_pos_m))
+    assert moved_m == pytest.approx(wrap_result.approach_distance_m, abs=1e-9)
+    np.testing.assert_array_equal(
+        pose.target_theta_rad, hand.enforce_coupling(pose.target_theta_rad)
+    )
+    inside = dataclasses.replace(candidate, wrist_pos_m=(0.0, 0.0, 0.0))
+    assert approach_pose(light_can, inside, data) is None
 
 
 def test_a_pregrasp_touching_within_tolerance_is_simulated(hand, params, light_can, wrap_result):
