@@ -111,6 +111,7 @@ GENERATED_SCHEMAS = {
     "pipeline": "graspdata.config:PipelineConfig",
     "manifest": "graspdata.release.manifest_model:GraspManifest",
     "cornell-manifest": "graspdata.cornell.release:CornellManifest",
+    "tactile-manifest": "graspdata.tactile.manifest_model:TactileManifest",
 }
 
 

@@ -24,11 +24,11 @@ import pyarrow.parquet as pq
 from graspdata.checks.assets import check_data_card
 from graspdata.checks.report import CheckReport
 from graspdata.release.kinds import ReleaseKind
-from graspdata.release.manifest import manifest_schema_problems
 from graspdata.release.paths import path_problem
 from graspdata.release.split import expected_counts
 from graspdata.schemas import table_problems
 from graspdata.tactile import layout
+from graspdata.tactile.manifest_model import parse_tactile_manifest
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schema", "trials.parquet obeys schemas/tactile-trials.schema.json"),
@@ -296,7 +296,7 @@ def _check_assets(root: Path, manifest: dict[str, Any], report: CheckReport) -> 
 
 def _check_content(root: Path, manifest: dict[str, Any], report: CheckReport) -> None:
     """Every content check of a visual-tactile release."""
-    if manifest_schema_problems(manifest, layout.MANIFEST_SCHEMA):
+    if parse_tactile_manifest(manifest)[1]:
         for name, _ in CONTENT_CHECKS:
             report.skip(name, "manifest.json breaks its schema")
         return
@@ -342,6 +342,6 @@ RELEASE_KIND = ReleaseKind(
     format_version=layout.FORMAT_VERSION,
     schema=layout.MANIFEST_SCHEMA,
     content_checks=CONTENT_CHECKS,
-    manifest_problems=lambda manifest: manifest_schema_problems(manifest, layout.MANIFEST_SCHEMA),
+    manifest_problems=lambda manifest: parse_tactile_manifest(manifest)[1],
     check_content=_check_content,
 )
