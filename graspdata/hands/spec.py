@@ -20,7 +20,44 @@ import numpy as np
 from graspdata.rotations import quat_to_matrix
 
 HAND_METADATA_FILE = "hand.json"
+GRASP_ROLES_FILE = "grasp_roles.json"
 PALM_NAME = "palm"
+PRESHAPE_ROLES = ("spread", "proximal", "medial")
+
+
+@dataclass(frozen=True)
+class RoleJoint:
+    """One joint a preshape role drives, as a fraction of the joint's range.
+
+    A role fraction ``f`` (0 open … 1 closed, the convention of the preshape families)
+    puts the joint at ``start + f * (end - start)`` of its ``[lower, upper]`` range, so
+    a hand whose flexion runs towards the lower limit uses ``start=1, end=0``.
+    """
+
+    joint: str
+    start: float
+    end: float
+
+
+@dataclass(frozen=True)
+class GraspRoles:
+    """How hand-independent preshape families map onto this hand's joints.
+
+    ``thumb`` is the opposing digit; ``fingers`` the other digits in the order the
+    families recruit them (the first one pinches with the thumb). ``joints`` maps each
+    digit and role (``PRESHAPE_ROLES``) to the joints it drives; ``rest_fractions``
+    holds every other actuated joint at a fixed fraction of its range.
+    """
+
+    thumb: str
+    fingers: tuple[str, ...]
+    joints: tuple[tuple[str, tuple[tuple[str, tuple[RoleJoint, ...]], ...]], ...]
+    rest_fractions: tuple[tuple[str, float], ...]
+    sha256: str
+
+    def role_joints(self, finger: str, role: str) -> tuple[RoleJoint, ...]:
+        """The joints ``role`` drives on ``finger`` (none if that digit lacks the role)."""
+        return dict(dict(self.joints).get(finger, ())).get(role, ())
 
 
 @dataclass(frozen=True)
@@ -64,6 +101,7 @@ class HandSpec:
     reference_axis: tuple[float, float, float]
     finger_bodies: tuple[tuple[str, tuple[str, ...]], ...]
     fingertip_sites: tuple[str, ...]
+    grasp_roles: GraspRoles | None = None
 
     def __post_init__(self) -> None:
         followers = {c.follower for c in self.couplings}
@@ -79,6 +117,8 @@ class HandSpec:
             )
         if len(self.actuator_names) != len(self.actuated_joint_names):
             raise ValueError(f"{self.name}: one actuator per actuated joint expected")
+        if self.grasp_roles is not None:
+            _check_roles(self, self.grasp_roles)
 
     @property
     def n_joints(self) -> int:
@@ -139,6 +179,30 @@ class HandSpec:
             raise ValueError(f"expected θ of {self.n_joints} values, got {theta.shape}")
         return theta[self.actuated_indices]
 
+    def require_grasp_roles(self) -> GraspRoles:
+        """The hand's preshape roles; a hand folder without ``grasp_roles.json`` cannot be
+        sampled (replay and evaluation do not need it)."""
+        if self.grasp_roles is None:
+            raise ValueError(f"hand {self.name!r} has no {GRASP_ROLES_FILE}: it cannot be sampled")
+        return self.grasp_roles
+
+    def rest_theta(self) -> np.ndarray:
+        """θ with every joint at its lower limit, except the roles' fixed joints."""
+        lower, upper = self.joint_limits_rad
+        theta = np.array(lower, dtype=np.float64)
+        for joint, fraction in self.require_grasp_roles().rest_fractions:
+            index = self.joint_index(joint)
+            theta[index] = lower[index] + fraction * (upper[index] - lower[index])
+        return theta
+
+    def set_role(self, theta_rad: np.ndarray, finger: str, role: str, fraction: float) -> None:
+        """Put the joints ``role`` drives on ``finger`` at role fraction ``fraction`` (in place)."""
+        lower, upper = self.joint_limits_rad
+        for role_joint in self.require_grasp_roles().role_joints(finger, role):
+            index = self.joint_index(role_joint.joint)
+            joint_fraction = role_joint.start + fraction * (role_joint.end - role_joint.start)
+            theta_rad[index] = lower[index] + joint_fraction * (upper[index] - lower[index])
+
     def finger_of_body(self, body_name: str) -> str:
         """Which finger a body belongs to; every other hand body counts as the palm."""
         for finger, bodies in self.finger_bodies:
@@ -184,7 +248,51 @@ def load_hand_spec(hand_dir: Path) -> HandSpec:
         reference_axis=tuple(float(v) for v in palm_rotation[:, 0]),
         finger_bodies=tuple((f, tuple(b)) for f, b in metadata["finger_bodies"].items()),
         fingertip_sites=tuple(metadata["fingertip_sites"]),
+        grasp_roles=_load_grasp_roles(Path(hand_dir) / GRASP_ROLES_FILE),
     )
+
+
+def _load_grasp_roles(path: Path) -> GraspRoles | None:
+    """``grasp_roles.json`` of a hand folder, or None where the folder has none."""
+    if not path.is_file():
+        return None
+    raw = path.read_bytes()
+    data = json.loads(raw)
+    joints = tuple(
+        (
+            finger,
+            tuple(
+                (role, tuple(RoleJoint(str(j), float(s), float(e)) for j, s, e in entries))
+                for role, entries in roles.items()
+            ),
+        )
+        for finger, roles in data["joints"].items()
+    )
+    return GraspRoles(
+        thumb=data["thumb"],
+        fingers=tuple(data["fingers"]),
+        joints=joints,
+        rest_fractions=tuple((j, float(f)) for j, f in data.get("rest_fractions", {}).items()),
+        sha256=hashlib.sha256(raw).hexdigest(),
+    )
+
+
+def _check_roles(hand: HandSpec, roles: GraspRoles) -> None:
+    """Every actuated joint is set by exactly one role or rest fraction, by name."""
+    digits = (roles.thumb, *roles.fingers)
+    if sorted(digits) != sorted(hand.finger_names):
+        raise ValueError(f"{hand.name}: {GRASP_ROLES_FILE} digits {digits} != {hand.finger_names}")
+    driven = [j for _, finger_roles in roles.joints for _, rjs in finger_roles for j in rjs]
+    for finger, finger_roles in roles.joints:
+        unknown = {role for role, _ in finger_roles} - set(PRESHAPE_ROLES)
+        if finger not in digits or unknown:
+            raise ValueError(f"{hand.name}: {GRASP_ROLES_FILE} names {finger!r} roles {unknown}")
+    names = [j.joint for j in driven] + [j for j, _ in roles.rest_fractions]
+    if sorted(names) != sorted(hand.actuated_joint_names):
+        raise ValueError(
+            f"{hand.name}: {GRASP_ROLES_FILE} must set each actuated joint once; "
+            f"it sets {sorted(names)}"
+        )
 
 
 def _files_sha256(paths: list[Path]) -> str:

@@ -121,15 +121,14 @@ def wrist_pose_from_palm(
 def _joint_vector(
     hand: HandSpec, grasp_type: GraspType, rng: np.random.Generator, phase: str
 ) -> np.ndarray:
-    """θ for one phase (``pre`` or ``target``): fractions of each joint range, coupled."""
-    lower, upper = hand.joint_limits_rad
-    theta = np.array(lower, dtype=np.float64)
+    """θ for one phase (``pre`` or ``target``): a role fraction per digit, coupled."""
+    roles = hand.require_grasp_roles()
+    theta = hand.rest_theta()
     for finger in hand.finger_names:
-        ranges = getattr(grasp_type.finger_preshape(finger), phase)
-        for suffix, (low, high) in ranges.items():
-            index = hand.joint_index(f"{finger}_{suffix}")
-            fraction = rng.uniform(low, high)
-            theta[index] = lower[index] + fraction * (upper[index] - lower[index])
+        preshape = grasp_type.finger_preshape(finger, roles.thumb, roles.fingers)
+        ranges = getattr(preshape, phase)
+        for role, (low, high) in ranges.items():
+            hand.set_role(theta, finger, role, rng.uniform(low, high))
     return hand.clip_to_limits(hand.enforce_coupling(theta))
 
 

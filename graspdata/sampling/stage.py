@@ -38,7 +38,13 @@ from graspdata.stage import (
     parquet_rows,
 )
 from graspdata.tasks import run_tasks
-from graspdata.workdir import CACHE_KEY_METADATA, candidates_dir, objects_dir, read_cache_key
+from graspdata.workdir import (
+    CACHE_KEY_METADATA,
+    HAND_METADATA,
+    candidates_dir,
+    objects_dir,
+    read_cache_key,
+)
 
 log = logging.getLogger(__name__)
 
@@ -83,27 +89,33 @@ class SampleStageSummary:
         return sum(o.n_candidates for o in self.outcomes)
 
 
-def sample_cache_key(job: SampleJob, hand_sha256: str) -> str:
-    """Hash of everything that determines an object's candidates."""
+def sample_cache_key(job: SampleJob, hand: HandSpec) -> str:
+    """Hash of everything that determines an object's candidates: the object, the
+    sampler, its config and seed, the hand model and how its joints take the preshapes."""
     return sha256_json(
         {
             "sampler_version": SAMPLER_VERSION,
             "object_cache_key": job.object_cache_key,
             "config": job.config.model_dump(mode="json"),
             "seed": job.seed,
-            "hand_sha256": hand_sha256,
+            "hand_sha256": hand.model_sha256,
+            "grasp_roles_sha256": hand.require_grasp_roles().sha256,
         }
     )
 
 
-def candidates_to_table(candidates: list[GraspCandidate], cache_key: str) -> pa.Table:
-    """Candidates as an Arrow table with the published schema and the cache key."""
+def candidates_to_table(
+    candidates: list[GraspCandidate], cache_key: str, hand_name: str
+) -> pa.Table:
+    """Candidates as an Arrow table with the published schema, the cache key and the hand."""
     columns: dict[str, list[Any]] = {name: [] for name in arrow_schema(SCHEMA_NAME).names}
     for candidate in candidates:
         for name in columns:
             value = getattr(candidate, name)
             columns[name].append(value.tolist() if isinstance(value, np.ndarray) else value)
-    schema = arrow_schema(SCHEMA_NAME).with_metadata({CACHE_KEY_METADATA: cache_key.encode()})
+    schema = arrow_schema(SCHEMA_NAME).with_metadata(
+        {CACHE_KEY_METADATA: cache_key.encode(), HAND_METADATA: hand_name.encode()}
+    )
     return pa.Table.from_pydict(columns, schema=schema)
 
 
@@ -111,7 +123,7 @@ def sample_object(job: SampleJob) -> SampleOutcome:
     """Sample one object's candidates unless an up-to-date file exists."""
     start = time.perf_counter()
     hand = get_hand(job.config.hand)
-    key = sample_cache_key(job, hand.model_sha256)
+    key = sample_cache_key(job, hand)
     target = job.out_dir / f"{job.object_id}.parquet"
     if target.is_file() and read_cache_key(target) == key:
         table = pq.read_table(target, columns=["pregrasp_collision_free"])
@@ -124,7 +136,7 @@ def sample_object(job: SampleJob) -> SampleOutcome:
         job.object_id, points, normals, hand, job.config, job.seed, collides=collides
     )
     with atomic_path(target) as tmp:
-        pq.write_table(candidates_to_table(candidates, key), tmp, compression="zstd")
+        pq.write_table(candidates_to_table(candidates, key, hand.name), tmp, compression="zstd")
     free = sum(c.pregrasp_collision_free for c in candidates)
     return SampleOutcome(job.object_id, len(candidates), free, False, time.perf_counter() - start)
 
@@ -227,7 +239,7 @@ def _status(ctx: StatusContext) -> StageStatus:
             candidates_dir(workdir),
         )
         path = candidates_dir(workdir) / f"{object_id}.parquet"
-        if path.is_file() and read_cache_key(path) == sample_cache_key(job, hand.model_sha256):
+        if path.is_file() and read_cache_key(path) == sample_cache_key(job, hand):
             done += 1
             rows += parquet_rows(path)
         elif object_id in failed_ids:

@@ -63,12 +63,12 @@ class GraspPlan:
     position_error_m: np.ndarray
 
 
-# The approach preshape's thumb: abduction and flexion at their lower limits (fractions of
-# the joint ranges). Swung this wide, the open thumb stays within 5 cm of the palm centre
-# along the fingers (the sampler's wider open range reaches 7 cm), so an object standing
-# in front of the fingers does not meet it on the way in; it sticks out along the palm
-# normal instead, beside the object.
-APPROACH_THUMB_FRACTIONS = {"j0": 0.0, "j1": 0.0}
+# The approach preshape's thumb: spread and proximal flexion at role fraction 0 (for the
+# DLR/HIT Hand II, the joints' lower limits). Swung this wide, the open thumb stays within
+# 5 cm of the palm centre along the fingers (the sampler's wider open range reaches 7 cm),
+# so an object standing in front of the fingers does not meet it on the way in; it sticks
+# out along the palm normal instead, beside the object.
+APPROACH_THUMB_FRACTIONS = {"spread": 0.0, "proximal": 0.0}
 
 
 def preshape_theta(
@@ -78,18 +78,18 @@ def preshape_theta(
 
     The sampler draws from these ranges; a repeated protocol uses their midpoints so
     every trial closes the same way, as the seed's position loop does.
-    ``thumb_fractions`` overrides thumb joints (suffix -> fraction of the range).
+    ``thumb_fractions`` overrides the thumb's roles (role -> role fraction).
     """
-    lower, upper = hand.joint_limits_rad
-    theta = np.array(lower, dtype=float)
+    roles = hand.require_grasp_roles()
+    theta = hand.rest_theta()
     family = GRASP_TYPES[grasp_type]
     for finger in hand.finger_names:
-        for suffix, (low, high) in getattr(family.finger_preshape(finger), phase).items():
-            index = hand.joint_index(f"{finger}_{suffix}")
+        preshape = family.finger_preshape(finger, roles.thumb, roles.fingers)
+        for role, (low, high) in getattr(preshape, phase).items():
             fraction = 0.5 * (low + high)
-            if finger == "thumb" and thumb_fractions and suffix in thumb_fractions:
-                fraction = thumb_fractions[suffix]
-            theta[index] = lower[index] + fraction * (upper[index] - lower[index])
+            if finger == roles.thumb and thumb_fractions and role in thumb_fractions:
+                fraction = thumb_fractions[role]
+            hand.set_role(theta, finger, role, fraction)
     return hand.clip_to_limits(hand.enforce_coupling(theta))
 
 
