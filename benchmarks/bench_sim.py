@@ -70,7 +70,7 @@ import numpy as np
 import trimesh
 
 from graspdata.config import ObjectSetConfig, ObjectsStageConfig, SampleStageConfig
-from graspdata.hands import HandSpec, get_hand
+from graspdata.hands import DEFAULT_HAND, HandSpec, available_hands, get_hand
 from graspdata.objects.mjcf import VISUAL_MESH, load_object_spec
 from graspdata.objects.processing import CLOUD_NAME
 from graspdata.objects.stage import build_objects
@@ -600,6 +600,10 @@ def main() -> None:
         metavar=("LOW_M", "HIGH_M"),
         help="sampler palm distance range (default: the sampling stage's default)",
     )
+    parser.add_argument("--hand", default=DEFAULT_HAND, choices=available_hands())
+    parser.add_argument(
+        "--aim-offset", type=float, help="sampler aim offset (m; default: the stage's default)"
+    )
     args = parser.parse_args()
     sizes = dict(QUICK if args.quick else FULL)
     for key in sizes:
@@ -607,9 +611,13 @@ def main() -> None:
             sizes[key] = getattr(args, key)
     if min(sizes.values()) < 1:
         parser.error("sizes must be at least 1")
-    overrides = {} if args.palm_distance is None else {"palm_distance_m": args.palm_distance}
+    overrides: dict[str, object] = {"hand": args.hand}
+    if args.palm_distance is not None:
+        overrides["palm_distance_m"] = args.palm_distance
+    if args.aim_offset is not None:
+        overrides["aim_offset_m"] = args.aim_offset
     sample_config = SampleStageConfig(candidates_per_object=sizes["candidates"], **overrides)
-    hand, params = get_hand(), SimParams()
+    hand, params = get_hand(args.hand), SimParams()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         workloads = build_workloads(Path(tmp), hand, sizes["objects"], sample_config)
@@ -622,6 +630,8 @@ def main() -> None:
         candidates_per_object=sizes["candidates"],
         repeats=sizes["repeats"],
         palm_distance_m=list(sample_config.palm_distance_m),
+        aim_offset_m=sample_config.aim_offset_m,
+        hand=hand.name,
         prepare_s=prepare_s,
         total_s=time.perf_counter() - start,
         mujoco_version=mujoco.__version__,

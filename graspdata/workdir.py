@@ -22,6 +22,7 @@ DATASET_DIR = "dataset"
 TACTILE_DIR = "tactile"
 
 CACHE_KEY_METADATA = b"graspdata.cache_key"
+HAND_METADATA = b"graspdata.hand"  # the hand a candidates file was sampled for
 
 
 def objects_dir(workdir: Path) -> Path:
@@ -62,6 +63,19 @@ def read_cache_key(path: Path) -> str | None:
         return None
     key = metadata.get(CACHE_KEY_METADATA)
     return key.decode() if key else None
+
+
+def candidates_hands(workdir: Path) -> set[str]:
+    """The hands the candidate files of ``workdir`` were sampled for (empty if none say)."""
+    hands = set()
+    for path in sorted(candidates_dir(workdir).glob("*.parquet")):
+        try:
+            name = (pq.read_schema(path).metadata or {}).get(HAND_METADATA)
+        except (OSError, pa.ArrowInvalid):
+            continue
+        if name:
+            hands.add(name.decode())
+    return hands
 
 
 def with_cache_key(table: pa.Table, key: str) -> pa.Table:

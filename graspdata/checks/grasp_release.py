@@ -40,7 +40,7 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("grasp-order", "grasps sorted by experience, split, candidate; row group per object, split"),
     ("quaternions", "wrist quaternions have unit norm"),
     ("joint-limits", "joint angles have the hand's length and lie inside its limits"),
-    ("joint-couplings", "coupled joints follow their leaders (J3 = J2)"),
+    ("joint-couplings", "coupled joints follow their leaders (the hand's joint equalities)"),
     ("finite-values", "no NaN or Inf in the tables and clouds"),
     ("hand", "grasps name the manifest's hand, fingers, MuJoCo and trial parameters"),
     ("clouds", "clouds.zarr arrays, shapes, chunks and object rows"),

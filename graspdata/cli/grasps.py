@@ -36,7 +36,9 @@ def sample(
     workdir: Path = WorkdirOption,
     candidates: int = typer.Option(300, "--candidates", "-n", min=1, help="Candidates per object."),
     seed: int = typer.Option(0, "--seed", min=0, help="Sampling seed."),
-    hand: str = typer.Option("dlr_hit_2", "--hand", help="Hand model (see graspdata.hands)."),
+    hand: str = typer.Option(
+        "dlr_hit_2", "--hand", help="Hand model (graspdata.hands: dlr_hit_2, shadow)."
+    ),
     settings: list[str] = typer.Option(
         [], "--set", help="Sampler setting key=value (e.g. aim_offset_m=0.08); repeatable."
     ),
@@ -67,9 +69,28 @@ def sample(
         raise fail(f"sampling failed for {len(summary.failures)} object(s): {summary.failures}")
 
 
+def _candidates_hand(workdir: Path, hand: str | None) -> str:
+    """The hand to simulate: ``hand`` if given, else the one the candidates name."""
+    from graspdata.hands import DEFAULT_HAND
+    from graspdata.workdir import candidates_hands
+
+    sampled = candidates_hands(workdir)
+    if hand is not None and sampled - {hand}:
+        raise fail(f"--hand {hand}: the candidates of {workdir} were sampled for {sorted(sampled)}")
+    if hand is not None:
+        return hand
+    if len(sampled) > 1:
+        raise fail(f"the candidates of {workdir} mix hands {sorted(sampled)}; resample")
+    return sampled.pop() if sampled else DEFAULT_HAND
+
+
 def simulate(
     workdir: Path = WorkdirOption,
-    hand: str = typer.Option("dlr_hit_2", "--hand", help="Hand model (see graspdata.hands)."),
+    hand: str | None = typer.Option(
+        None,
+        "--hand",
+        help="Hand model; default: the hand WORKDIR's candidates were sampled for.",
+    ),
     settings: list[str] = typer.Option(
         [], "--set", help="Trial parameter key=value (e.g. timestep_s=0.004); repeatable."
     ),
@@ -92,7 +113,7 @@ def simulate(
 
     data = {
         "pipeline": {"name": "simulate", "stages": ["simulate"]},
-        "sample": {"hand": hand},
+        "sample": {"hand": _candidates_hand(workdir, hand)},
         "simulate": {
             "params": _parse_overrides(settings),
             "penetration": penetration,

@@ -13,7 +13,10 @@ from pathlib import Path
 from graspdata.hands.spec import HandSpec, JointCoupling, load_hand_spec
 
 _HANDS_DIR = Path(__file__).resolve().parent
-_HAND_FOLDERS: dict[str, Path] = {"dlr_hit_2": _HANDS_DIR / "dlr_hit_2"}
+_HAND_FOLDERS: dict[str, Path] = {
+    "dlr_hit_2": _HANDS_DIR / "dlr_hit_2",
+    "shadow": _HANDS_DIR / "shadow",
+}
 
 DEFAULT_HAND = "dlr_hit_2"
 

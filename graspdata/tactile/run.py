@@ -37,6 +37,7 @@ from graspdata.tactile.stage import (
     run_jobs,
     select_objects,
 )
+from graspdata.tactile.taxels import require_taxel_layout
 from graspdata.workdir import read_cache_key
 
 log = logging.getLogger(__name__)
@@ -117,6 +118,7 @@ def run_tactile_stage(
     publish: bool = True,
 ) -> TactileRunSummary:
     """Simulate every trial (cached) and, with ``publish``, publish the release."""
+    require_taxel_layout(get_hand(tactile_settings(config).hand))
     jobs = tactile_jobs(workdir, config)
     trials = run_jobs(jobs, executor, show_progress)
     for name, error in trials.failures.items():

@@ -34,10 +34,23 @@ from graspdata.hands.spec import PALM_NAME, HandSpec
 from graspdata.rotations import frame_quat
 
 PHALANGES = ("proximal", "medial", "distal")
+# The hands whose phalanx capsules and palm face this layout was measured on. Another hand
+# has no touch sensors until it gets a layout of its own.
+TAXEL_LAYOUT_HANDS = ("dlr_hit_2",)
 TAXEL_GROUP = 5  # site group: not drawn with the hand's own sites (group 4)
 # Half-thickness of a taxel box across the surface: contacts sit within 1 mm of the
 # surface (penetration ~0.3 mm with the project's contact softness), so 3 mm holds them.
 _HALF_THICKNESS_M = 0.003
+
+
+def require_taxel_layout(hand: HandSpec) -> None:
+    """Raise a clear error for a hand without touch sensors, before any trial runs."""
+    if hand.name not in TAXEL_LAYOUT_HANDS:
+        raise ValueError(
+            f"hand {hand.name!r} has no touch sensors: graspdata's taxel layout exists only "
+            f"for {', '.join(TAXEL_LAYOUT_HANDS)}, so the visual-tactile stage cannot run "
+            f"with it (set [tactile] hand, or leave the tactile stage out)"
+        )
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ def test_registry_lists_the_hand_and_rejects_unknown_names():
     assert "dlr_hit_2" in available_hands()
     assert get_hand("dlr_hit_2") is get_hand("dlr_hit_2")
     with pytest.raises(KeyError, match="available"):
-        get_hand("shadow")
+        get_hand("schunk_svh")
 
 
 def test_joint_vector_order_and_size(hand, model):

@@ -1,0 +1,84 @@
+"""Every hand in the registry runs the whole grasp pipeline and gives a checked release."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from graspdata.checks import check_release
+from graspdata.cli.main import app
+from graspdata.config import load_config, parse_config
+from graspdata.hands import available_hands, get_hand
+from graspdata.pipeline import run_pipeline
+from graspdata.resources import pipeline_path
+from graspdata.stream import ExperienceStream
+from tests.pipeline.conftest import with_stages
+from tests.pipeline.tiny import tiny_config
+
+GRASP_STAGES = ["objects", "sample", "simulate", "filter", "split", "release"]
+
+
+def _run(config, tmp_path: Path):
+    return run_pipeline(
+        config,
+        tmp_path / "work",
+        workers=1,
+        show_progress=False,
+        releases_dir=tmp_path / "releases",
+        data_cards_dir=None,
+    )
+
+
+def _assert_release_is_the_hands(release: Path, hand_name: str) -> None:
+    hand = get_hand(hand_name)
+    manifest = json.loads((release / "manifest.json").read_text())
+    assert manifest["hand"]["name"] == hand_name
+    assert manifest["hand"]["joint_names"] == list(hand.joint_names)
+    assert manifest["hand"]["model_sha256"] == hand.model_sha256
+    report = check_release(release)
+    assert report.ok, report
+    batch = next(iter(ExperienceStream(release, "train", shuffle=False, batch_size=4)))
+    assert batch["joint_angles"].shape[1] == hand.n_joints
+
+
+@pytest.mark.parametrize("hand_name", available_hands())
+def test_the_tiny_pipeline_runs_for_every_hand(hand_name, tiny_meshes, tmp_path):
+    data = tiny_config(tiny_meshes, candidates=24)
+    data["sample"].update(hand=hand_name, aim_offset_m=0.05)
+    summary = _run(parse_config(data), tmp_path)
+    assert summary.simulate.n_success > 0 and not summary.simulate.failures
+    _assert_release_is_the_hands(summary.release.path, hand_name)
+
+
+def test_simulate_takes_the_hand_the_candidates_were_sampled_for(tiny_meshes, tmp_path):
+    data = tiny_config(tiny_meshes, candidates=4)
+    data["sample"]["hand"] = "shadow"
+    _run(with_stages(parse_config(data), ["objects", "sample"]), tmp_path)
+    work = str(tmp_path / "work")
+    wrong = CliRunner().invoke(app, ["simulate", "-w", work, "--hand", "dlr_hit_2"])
+    assert wrong.exit_code != 0 and "sampled for ['shadow']" in wrong.output
+    result = CliRunner().invoke(app, ["simulate", "-w", work, "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    assert "12 trials" in result.output
+
+
+def test_a_hand_without_touch_sensors_stops_the_tactile_stage_clearly(tmp_path):
+    config = load_config(pipeline_path("quickstart"))
+    data = config.resolved()
+    data["tactile"]["hand"] = "shadow"
+    data["pipeline"]["stages"] = ["tactile"]
+    with pytest.raises(ValueError, match="'shadow' has no touch sensors"):
+        _run(parse_config(data), tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("pipeline", ["quickstart", "quickstart-shadow"])
+def test_the_quickstart_sized_pipeline_runs_for_both_hands(pipeline, tmp_path):
+    config = load_config(pipeline_path(pipeline))
+    summary = _run(with_stages(config, GRASP_STAGES), tmp_path)
+    assert summary.simulate.n_trials == 2400 and not summary.simulate.failures
+    assert summary.simulate.n_success / summary.simulate.n_trials > 0.1
+    _assert_release_is_the_hands(summary.release.path, config.sample.hand)
