@@ -11,6 +11,7 @@ import: that is how a lower floor finds a higher one's plug-in.
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import graspdata
@@ -118,3 +119,16 @@ def test_the_graph_sees_lazy_and_type_only_imports():
     graph = import_graph()
     assert "graspdata.stream" in graph["graspdata"]  # lazy, inside a function
     assert "graspdata.config" in graph["graspdata.stage"]  # under TYPE_CHECKING
+
+
+def test_no_code_outside_the_hands_names_a_hands_joints_or_fingers():
+    """Joint, actuator and digit names come from the ``HandSpec``, never from literals."""
+    joint_literal = re.compile(r"\b(thumb|index|middle|ring|little)_(j|a)\d\b|[\"']thumb[\"']")
+    offenders = [
+        f"{path.relative_to(PACKAGE.parent)}:{number}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        if "hands" not in path.relative_to(PACKAGE).parts[:1]
+        for number, line in enumerate(path.read_text().splitlines(), 1)
+        if joint_literal.search(line)
+    ]
+    assert offenders == []
