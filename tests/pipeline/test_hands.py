@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
@@ -51,6 +53,22 @@ def test_the_tiny_pipeline_runs_for_every_hand(hand_name, tiny_meshes, tmp_path)
     summary = _run(parse_config(data), tmp_path)
     assert summary.simulate.n_success > 0 and not summary.simulate.failures
     _assert_release_is_the_hands(summary.release.path, hand_name)
+    _assert_released_grasps_evaluate(summary.release.path, tmp_path)
+
+
+def _assert_released_grasps_evaluate(release: Path, tmp_path: Path) -> None:
+    """The released grasps, given back as a model's predictions, hold again in evaluation."""
+    columns = ["object_id", "wrist_translation", "wrist_quaternion_wxyz", "joint_angles"]
+    grasps = pa.concat_tables(
+        pq.read_table(path, columns=columns) for path in sorted(release.glob("grasps/*.parquet"))
+    )
+    pq.write_table(grasps, tmp_path / "predictions.parquet")
+    args = ["evaluate", str(tmp_path / "predictions.parquet"), "--objects", str(release)]
+    result = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "evaluation")])
+    assert result.exit_code == 0, result.output
+    outcomes = pq.read_table(tmp_path / "evaluation" / "outcomes.parquet")
+    assert outcomes.num_rows == grasps.num_rows
+    assert sum(outcomes.column("success").to_pylist()) >= 0.8 * grasps.num_rows
 
 
 def test_simulate_takes_the_hand_the_candidates_were_sampled_for(tiny_meshes, tmp_path):
