@@ -44,6 +44,9 @@ def _assert_release_is_the_hands(release: Path, hand_name: str) -> None:
     assert report.ok, report
     batch = next(iter(ExperienceStream(release, "train", shuffle=False, batch_size=4)))
     assert batch["joint_angles"].shape[1] == hand.n_joints
+    grasp_id = pq.read_table(sorted(release.glob("grasps/*.parquet"))[0]).column("grasp_id")[0]
+    replayed = CliRunner().invoke(app, ["replay", str(release), grasp_id.as_py()])
+    assert replayed.exit_code == 0 and "reproduced" in replayed.output, replayed.output
 
 
 @pytest.mark.parametrize("hand_name", available_hands())
