@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import pyarrow as pa
@@ -20,8 +19,6 @@ from graspdata.resources import pipeline_path
 from graspdata.stream import ExperienceStream
 from tests.pipeline.conftest import with_stages
 from tests.pipeline.tiny import tiny_config
-
-GRASP_STAGES = ["objects", "sample", "simulate", "filter", "split", "release"]
 
 
 def _run(config, tmp_path: Path):
@@ -96,22 +93,12 @@ def test_a_hand_without_touch_sensors_stops_the_tactile_stage_clearly(tmp_path):
         _run(parse_config(data), tmp_path)
 
 
-@pytest.fixture(scope="module")
-def quickstart_objects(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The quickstart's objects, built once: both hands' quickstarts share the object set."""
-    work = tmp_path_factory.mktemp("quickstart-objects") / "work"
-    config = with_stages(load_config(pipeline_path("quickstart")), ["objects"])
-    run_pipeline(config, work, workers=2, show_progress=False, data_cards_dir=None)
-    return work
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("pipeline", ["quickstart", "quickstart-shadow"])
-def test_the_quickstart_sized_pipeline_runs_for_both_hands(pipeline, quickstart_objects, tmp_path):
-    config = load_config(pipeline_path(pipeline))
-    shutil.copytree(quickstart_objects, tmp_path / "work")
-    summary = _run(with_stages(config, GRASP_STAGES), tmp_path)
-    assert summary.objects.cache_hits == 12  # the same objects, not rebuilt
+def test_the_quickstart_sized_pipeline_runs_for_the_second_hand(tmp_path):
+    """The Shadow quickstart at full size (the DLR/HIT quickstart is CI's main job, whose
+    releases `graspdata check` verifies after the tests)."""
+    config = load_config(pipeline_path("quickstart-shadow"))
+    summary = _run(config, tmp_path)
     assert summary.simulate.n_trials == 2400 and not summary.simulate.failures
     assert summary.simulate.n_success / summary.simulate.n_trials > 0.1
-    _assert_release_is_the_hands(summary.release.path, config.sample.hand)
+    _assert_release_is_the_hands(summary.release.path, "shadow")
