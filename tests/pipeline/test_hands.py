@@ -21,11 +21,11 @@ from tests.pipeline.conftest import with_stages
 from tests.pipeline.tiny import tiny_config
 
 
-def _run(config, tmp_path: Path):
+def _run(config, tmp_path: Path, workers: int = 1):
     return run_pipeline(
         config,
         tmp_path / "work",
-        workers=1,
+        workers=workers,
         show_progress=False,
         releases_dir=tmp_path / "releases",
         data_cards_dir=None,
@@ -98,7 +98,7 @@ def test_the_quickstart_sized_pipeline_runs_for_the_second_hand(tmp_path):
     """The Shadow quickstart at full size (the DLR/HIT quickstart is CI's main job, whose
     releases `graspdata check` verifies after the tests)."""
     config = load_config(pipeline_path("quickstart-shadow"))
-    summary = _run(config, tmp_path)
+    summary = _run(config, tmp_path, workers=2)
     assert summary.simulate.n_trials == 2400 and not summary.simulate.failures
     assert summary.simulate.n_success / summary.simulate.n_trials > 0.1
     _assert_release_is_the_hands(summary.release.path, "shadow")
