@@ -183,6 +183,10 @@ class TactileManifest(_Model):
     layout: TactileLayout
     files: dict[ReleasePath, FileEntry]
 
+    def phase_bounds_s(self) -> dict[str, tuple[float, float]]:
+        """``{phase: (start s, end s)}`` of the recorded phases, in order."""
+        return {phase.name: (phase.start_s, phase.end_s) for phase in self.protocol.phases}
+
 
 def parse_tactile_manifest(data: Any) -> tuple[TactileManifest | None, list[str]]:
     """The typed manifest, or None with every way ``data`` breaks the model."""

@@ -38,7 +38,7 @@ def find_trial(releases: list[Path], trial_id: str) -> tuple[Path, dict[str, Any
     """The last release (in the given order) holding ``trial_id``, and the trial's row."""
     for release in reversed(releases):
         manifest = read_tactile_manifest(release)
-        table = pq.read_table(release / manifest["layout"]["trials"])
+        table = pq.read_table(release / manifest.layout.trials)
         hits = table.filter(pc.equal(table.column("trial_id"), trial_id))
         if hits.num_rows:
             return release, hits.to_pylist()[0]
@@ -61,14 +61,14 @@ def render_trial_png(release: Path, trial_id: str, png_path: Path) -> Path:
     release = Path(release)
     manifest = read_tactile_manifest(release)
     _, row = find_trial([release], trial_id)
-    arrays = zarr.open_group(release / manifest["layout"]["arrays"], mode="r")
-    protocol = json.loads((release / manifest["protocol"]["file"]).read_text())["protocol"]
+    arrays = zarr.open_group(release / manifest.layout.arrays, mode="r")
+    protocol = json.loads((release / manifest.protocol.file).read_text())["protocol"]
     time_s = np.asarray(arrays[layout.TIME_ARRAY][:])
     index = row["row"]
     images = np.asarray(arrays["images"][index])
     tactile = np.asarray(arrays["tactile"][index], dtype=np.float64)
     slip = np.asarray(arrays["slip_m"][index], dtype=np.float64)
-    views, phases = manifest["sensors"]["views"], manifest["sensors"]["phases"]
+    views, phases = manifest.sensors.views, manifest.sensors.phases
 
     figure = Figure(figsize=(12, 9.5), layout="constrained")
     grid = figure.add_gridspec(3, len(views) * len(phases), height_ratios=[1.1, 1.0, 0.8])
@@ -82,10 +82,10 @@ def render_trial_png(release: Path, trial_id: str, png_path: Path) -> Path:
     heat = figure.add_subplot(grid[1, 2:])
     motion = figure.add_subplot(grid[2, :])
     for axes in (sums, motion):
-        for k, (name, (start, end)) in enumerate(layout.phase_bounds_s(manifest).items()):
+        for k, (name, (start, end)) in enumerate(manifest.phase_bounds_s().items()):
             axes.axvspan(start, end, color=_PHASE_COLOURS[k % len(_PHASE_COLOURS)], zorder=0)
             axes.text(start + 0.02, 0.02, name, transform=axes.get_xaxis_transform(), fontsize=7)
-    for part, values in _part_sums(tactile, manifest["sensors"]["taxels"]["part"]).items():
+    for part, values in _part_sums(tactile, manifest.sensors.taxels.part).items():
         sums.plot(time_s, values, label=part, linewidth=1.0)
     sums.set_ylabel("tactile force (N)")
     sums.legend(fontsize=7, ncol=2, loc="upper left")

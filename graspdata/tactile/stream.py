@@ -30,6 +30,7 @@ from torch.utils.data import Dataset
 
 from graspdata.release.paths import path_problem
 from graspdata.tactile import layout
+from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
 
 _FLOAT_SEQUENCES = ("tactile", "joints", "actuator_force")
 
@@ -38,20 +39,23 @@ class TactileReleaseError(ValueError):
     """A folder that is not a readable visual-tactile release; the message names the file."""
 
 
-def read_tactile_manifest(release: Path) -> dict[str, Any]:
-    """The manifest of a visual-tactile release, after the checks a reader needs."""
+def read_tactile_manifest(release: Path) -> TactileManifest:
+    """The typed manifest of a visual-tactile release, after the checks a reader needs."""
     path = Path(release) / layout.MANIFEST
     try:
-        manifest = json.loads(path.read_text())
+        data = json.loads(path.read_text())
     except (OSError, ValueError) as error:
         raise TactileReleaseError(f"{path}: cannot be read ({error})") from None
-    if not isinstance(manifest, dict) or manifest.get("kind") != layout.KIND:
+    if not isinstance(data, dict) or data.get("kind") != layout.KIND:
         raise TactileReleaseError(f"{path}: not a {layout.KIND} release")
-    major = str(manifest.get("format_version", "")).split(".")[0]
+    major = str(data.get("format_version", "")).split(".")[0]
     if major != layout.FORMAT_VERSION.split(".")[0]:
-        raise TactileReleaseError(f"{path}: layout {manifest.get('format_version')} not readable")
+        raise TactileReleaseError(f"{path}: layout {data.get('format_version')} not readable")
+    manifest, problems = parse_tactile_manifest(data)
+    if manifest is None:
+        raise TactileReleaseError(f"{path}: breaks its schema: {'; '.join(problems[:3])}")
     for key in ("trials", "arrays"):
-        problem = path_problem(Path(release), str(manifest.get("layout", {}).get(key, "")))
+        problem = path_problem(Path(release), getattr(manifest.layout, key))
         if problem:
             raise TactileReleaseError(f"{path}: layout.{key}: {problem}")
     return manifest
@@ -76,7 +80,7 @@ class TactileTrialDataset(Dataset):
         self.root = Path(release)
         self.manifest = read_tactile_manifest(self.root)
         columns = ["row", "split", "mass_kg", "success", "slip_onset_s", "drop_s"]
-        table = pq.read_table(self.root / self.manifest["layout"]["trials"], columns=columns)
+        table = pq.read_table(self.root / self.manifest.layout.trials, columns=columns)
         rows = [r for r in table.to_pylist() if r["split"] == split]
         self.split = split
         self.seed = seed
@@ -105,7 +109,7 @@ class TactileTrialDataset(Dataset):
         if self._arrays is None:
             import zarr
 
-            self._arrays = zarr.open_group(self.root / self.manifest["layout"]["arrays"], mode="r")
+            self._arrays = zarr.open_group(self.root / self.manifest.layout.arrays, mode="r")
             time_s = np.asarray(self._arrays[layout.TIME_ARRAY][:], dtype=np.float32)
             self._time_s = torch.from_numpy(time_s)
         return self._arrays

@@ -51,11 +51,11 @@ def export_tsinghua(release: Path, out_dir: Path, split: str | None = None) -> l
 
     release, out_dir = Path(release), Path(out_dir)
     manifest = read_tactile_manifest(release)
-    table = pq.read_table(release / manifest["layout"]["trials"]).to_pylist()
-    arrays = zarr.open_group(release / manifest["layout"]["arrays"], mode="r")
+    table = pq.read_table(release / manifest.layout.trials).to_pylist()
+    arrays = zarr.open_group(release / manifest.layout.arrays, mode="r")
     time_s = np.asarray(arrays[layout.TIME_ARRAY][:])
-    lift_start_s = layout.phase_bounds_s(manifest)["lift"][0]
-    views = manifest["sensors"]["views"]
+    lift_start_s = manifest.phase_bounds_s()["lift"][0]
+    views = manifest.sensors.views
     written: list[Path] = []
     for row in table:
         if split is not None and row["split"] != split:

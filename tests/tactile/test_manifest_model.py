@@ -6,8 +6,11 @@ import copy
 import json
 from pathlib import Path
 
+import pytest
+
 from graspdata.tactile import layout
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
+from graspdata.tactile.stream import TactileReleaseError, read_tactile_manifest
 
 
 def _manifest(release: Path) -> dict:
@@ -35,3 +38,14 @@ def test_a_broken_manifest_names_each_fault(tactile_release):
     assert manifest is None
     text = "\n".join(problems)
     assert "objects" in text and "directions" in text and "success" in text, text
+
+
+def test_the_reader_refuses_a_manifest_that_breaks_the_model(tactile_release, tmp_path):
+    assert read_tactile_manifest(tactile_release).layout.trials == layout.TRIALS_TABLE
+    broken = tmp_path / "release"
+    broken.mkdir()
+    data = copy.deepcopy(_manifest(tactile_release))
+    data["sensors"]["sample_rate_hz"] = "fast"
+    (broken / layout.MANIFEST).write_text(json.dumps(data))
+    with pytest.raises(TactileReleaseError, match="sample_rate_hz"):
+        read_tactile_manifest(broken)

@@ -85,7 +85,7 @@ def test_a_tiny_fusion_classifier_beats_chance_on_held_out_trials(tactile_releas
     torch.manual_seed(0)
     train = TactileTrialDataset(tactile_release, "train")
     test = TactileTrialDataset(tactile_release, "test")
-    parts = np.asarray(train.manifest["sensors"]["taxels"]["part"])
+    parts = np.asarray(train.manifest.sensors.taxels.part)
     images, touch, weight, label = _features(train, parts)
     model = TinyFusion(len(np.unique(parts)))
     optimiser = torch.optim.Adam(model.parameters(), lr=0.01)
