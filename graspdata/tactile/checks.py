@@ -28,7 +28,7 @@ from graspdata.release.paths import path_problem
 from graspdata.release.split import expected_counts
 from graspdata.schemas import table_problems
 from graspdata.tactile import layout
-from graspdata.tactile.manifest_model import parse_tactile_manifest
+from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schema", "trials.parquet obeys schemas/tactile-trials.schema.json"),
@@ -45,16 +45,16 @@ _TIME_TOLERANCE_S = 1e-6
 
 
 def _check_conditions(
-    rows: list[dict[str, Any]], manifest: dict[str, Any], report: CheckReport
+    rows: list[dict[str, Any]], manifest: TactileManifest, report: CheckReport
 ) -> None:
-    file, c = layout.TRIALS_TABLE, manifest["conditions"]
+    file, c = layout.TRIALS_TABLE, manifest.conditions
     grid = set(
         itertools.product(
-            manifest["objects"],
-            c["weight_levels"],
-            c["force_levels_ma"],
-            c["directions"],
-            range(c["trials_per_condition"]),
+            manifest.objects,
+            c.weight_levels,
+            c.force_levels_ma,
+            c.directions,
+            range(c.trials_per_condition),
         )
     )
     seen: Counter[tuple[Any, ...]] = Counter()
@@ -75,13 +75,11 @@ def _check_conditions(
                 f"condition {key} is not in the manifest's grid",
                 row["object_id"],
             )
-        if row["fill_fraction"] != c["weight_levels"].get(
-            row["weight_level"], row["fill_fraction"]
-        ):
+        if row["fill_fraction"] != c.weight_levels.get(row["weight_level"], row["fill_fraction"]):
             report.add(
                 "conditions", file, f"{row['trial_id']}: fill_fraction != its weight level's"
             )
-        grip = c["grip_force_n"].get(str(row["force_level"]))
+        grip = c.grip_force_n.get(str(row["force_level"]))
         if grip is None or abs(grip - row["grip_force_n"]) > 1e-9:
             report.add("conditions", file, f"{row['trial_id']}: grip_force_n != its force level's")
         first = masses.setdefault((row["object_id"], row["weight_level"]), row["mass_kg"])
@@ -93,22 +91,22 @@ def _check_conditions(
         if number > 1:
             report.add("conditions", file, f"condition {key} appears {number} times", key[0])
     missing = len(grid) - len(set(seen) & grid)
-    if missing != manifest["counts"]["unstable_dropped"]:
+    if missing != manifest.counts.unstable_dropped:
         message = f"{missing} conditions have no trial, manifest counts.unstable_dropped says "
-        report.add("conditions", file, message + str(manifest["counts"]["unstable_dropped"]))
-    for object_id in manifest["objects"]:
+        report.add("conditions", file, message + str(manifest.counts.unstable_dropped))
+    for object_id in manifest.objects:
         by_level = {level: m for (oid, level), m in masses.items() if oid == object_id}
-        ordered = [by_level[level] for level in c["weight_levels"] if level in by_level]
-        fills = [c["weight_levels"][level] for level in c["weight_levels"] if level in by_level]
+        ordered = [by_level[level] for level in c.weight_levels if level in by_level]
+        fills = [c.weight_levels[level] for level in c.weight_levels if level in by_level]
         pairs = sorted(zip(fills, ordered, strict=True))
         if any(b[1] < a[1] for a, b in itertools.pairwise(pairs)):
             report.add("conditions", file, "mass does not grow with the fill", object_id)
 
 
 def _check_counts(
-    rows: list[dict[str, Any]], manifest: dict[str, Any], report: CheckReport
+    rows: list[dict[str, Any]], manifest: TactileManifest, report: CheckReport
 ) -> None:
-    counts, file = manifest["counts"], layout.MANIFEST
+    counts, file = manifest.counts, layout.MANIFEST
     objects = list(dict.fromkeys(r["object_id"] for r in rows))
     actual = {
         "trials": len(rows),
@@ -117,22 +115,26 @@ def _check_counts(
         "failure": sum(not r["success"] for r in rows),
     }
     for key, value in actual.items():
-        if counts[key] != value:
-            report.add("counts", file, f"counts.{key} = {counts[key]}, trials.parquet has {value}")
+        if getattr(counts, key) != value:
+            report.add(
+                "counts", file, f"counts.{key} = {getattr(counts, key)}, trials.parquet has {value}"
+            )
     for split in layout.SPLITS:
         number = sum(r["split"] == split for r in rows)
-        if counts["trials_per_split"][split] != number:
+        if getattr(counts.trials_per_split, split) != number:
             report.add("counts", file, f"counts.trials_per_split.{split} != {number} in the table")
-    if objects != manifest["objects"]:
+    if objects != manifest.objects:
         report.add("counts", file, "objects != the object order of trials.parquet")
     if [r["row"] for r in rows] != list(range(len(rows))):
         report.add("counts", layout.TRIALS_TABLE, "column row is not 0, 1, ... in table order")
 
 
-def _check_split(rows: list[dict[str, Any]], manifest: dict[str, Any], report: CheckReport) -> None:
-    test = Fraction(str(manifest["split"]["test_fraction"]))
+def _check_split(
+    rows: list[dict[str, Any]], manifest: TactileManifest, report: CheckReport
+) -> None:
+    test = Fraction(str(manifest.split.test_fraction))
     fractions = (1 - test, Fraction(0), test)
-    for object_id in manifest["objects"]:
+    for object_id in manifest.objects:
         chosen = [r for r in rows if r["object_id"] == object_id]
         n_ok = sum(r["success"] for r in chosen)
         train, _, n_test = expected_counts(n_ok, len(chosen) - n_ok, fractions, stratified=True)
@@ -146,15 +148,15 @@ def _check_split(rows: list[dict[str, Any]], manifest: dict[str, Any], report: C
 
 
 def _expected_shapes(
-    manifest: dict[str, Any], n_trials: int, n_time: int
+    manifest: TactileManifest, n_trials: int, n_time: int
 ) -> dict[str, tuple[int, ...]]:
-    s = manifest["sensors"]
-    width, height = s["image_size_px"]
-    views, phases = len(s["views"]), len(s["phases"])
+    s = manifest.sensors
+    width, height = s.image_size_px
+    views, phases = len(s.views), len(s.phases)
     return {
-        "tactile": (n_trials, n_time, len(s["taxels"]["names"])),
-        "joints": (n_trials, n_time, len(s["joint_names"])),
-        "actuator_force": (n_trials, n_time, len(s["actuator_names"])),
+        "tactile": (n_trials, n_time, len(s.taxels.names)),
+        "joints": (n_trials, n_time, len(s.joint_names)),
+        "actuator_force": (n_trials, n_time, len(s.actuator_names)),
         "slip_m": (n_trials, n_time),
         "object_rise_m": (n_trials, n_time),
         "images": (n_trials, views, phases, height, width, 3),
@@ -163,7 +165,7 @@ def _expected_shapes(
 
 
 def _check_arrays(
-    root: Path, rows: list[dict[str, Any]], manifest: dict[str, Any], report: CheckReport
+    root: Path, rows: list[dict[str, Any]], manifest: TactileManifest, report: CheckReport
 ) -> dict[str, Any] | None:
     """Arrays by name when their layout is right (else None, with problems)."""
     import zarr
@@ -174,7 +176,7 @@ def _check_arrays(
         report.add("arrays", file, f"array {layout.TIME_ARRAY!r} missing")
         return None
     time_s = np.asarray(group[layout.TIME_ARRAY][:])
-    period = 1.0 / manifest["sensors"]["sample_rate_hz"]
+    period = 1.0 / manifest.sensors.sample_rate_hz
     if time_s.ndim != 1 or not np.allclose(np.diff(time_s), period):
         report.add("arrays", file, f"time_s is not a {period:g} s grid")
     shapes = _expected_shapes(manifest, len(rows), len(time_s))
@@ -195,14 +197,14 @@ def _check_arrays(
         arrays[name] = array
     if group.attrs.get("trial_ids") != [r["trial_id"] for r in rows]:
         report.add("arrays", file, "attribute trial_ids != the trial_id column of trials.parquet")
-    if group.attrs.get("taxel_names") != manifest["sensors"]["taxels"]["names"]:
+    if group.attrs.get("taxel_names") != manifest.sensors.taxels.names:
         report.add("arrays", file, "attribute taxel_names != manifest sensors.taxels.names")
     return arrays if len(arrays) == len(shapes) + 1 else None
 
 
-def _phase_bounds_s(manifest: dict[str, Any]) -> tuple[float, float, float]:
+def _phase_bounds_s(manifest: TactileManifest) -> tuple[float, float, float]:
     """(lift start, lift end, end of the record) in seconds."""
-    bounds = layout.phase_bounds_s(manifest)
+    bounds = manifest.phase_bounds_s()
     return bounds["lift"][0], bounds["lift"][1], bounds["hold"][1]
 
 
@@ -255,10 +257,10 @@ def _check_trial(
         )
 
 
-def _check_assets(root: Path, manifest: dict[str, Any], report: CheckReport) -> None:
+def _check_assets(root: Path, manifest: TactileManifest, report: CheckReport) -> None:
     import mujoco
 
-    for object_id in manifest["objects"]:
+    for object_id in manifest.objects:
         folder = f"{layout.MESHES_DIR}/{object_id}"
         for name in (layout.MESH_FILE, layout.MJCF_FILE):
             if not (root / folder / name).is_file():
@@ -269,34 +271,35 @@ def _check_assets(root: Path, manifest: dict[str, Any], report: CheckReport) -> 
             except ValueError as error:
                 message = f"MuJoCo cannot load it: {str(error).splitlines()[0]}"
                 report.add("assets", f"{folder}/{layout.MJCF_FILE}", message, object_id)
-    hand = manifest["hand"]
     for key in ("mjcf", "tactile_mjcf"):
-        problem = path_problem(root, hand[key])
-        if problem or not (root / hand[key]).is_file():
-            report.add("assets", hand[key], problem or f"hand {key} missing")
+        file = getattr(manifest.hand, key)
+        problem = path_problem(root, file)
+        if problem or not (root / file).is_file():
+            report.add("assets", file, problem or f"hand {key} missing")
             continue
         try:
-            model = mujoco.MjModel.from_xml_path(str(root / hand[key]))
+            model = mujoco.MjModel.from_xml_path(str(root / file))
         except ValueError as error:
-            report.add("assets", hand[key], f"MuJoCo cannot load it: {str(error).splitlines()[0]}")
+            report.add("assets", file, f"MuJoCo cannot load it: {str(error).splitlines()[0]}")
             continue
         if key == "tactile_mjcf":
             sites = {model.site(i).name for i in range(model.nsite)}
-            absent = [n for n in manifest["sensors"]["taxels"]["names"] if n not in sites]
-            if absent or model.nsensor < len(manifest["sensors"]["taxels"]["names"]):
-                report.add("assets", hand[key], f"lacks taxel sites or sensors (e.g. {absent[:1]})")
-    params = root / manifest["protocol"]["file"]
+            absent = [n for n in manifest.sensors.taxels.names if n not in sites]
+            if absent or model.nsensor < len(manifest.sensors.taxels.names):
+                report.add("assets", file, f"lacks taxel sites or sensors (e.g. {absent[:1]})")
+    params = root / manifest.protocol.file
     payload = json.loads(params.read_text())
     if (
-        payload.get("protocol_sha256") != manifest["protocol"]["protocol_sha256"]
-        or payload.get("params_sha256") != manifest["protocol"]["params_sha256"]
+        payload.get("protocol_sha256") != manifest.protocol.protocol_sha256
+        or payload.get("params_sha256") != manifest.protocol.params_sha256
     ):
-        report.add("assets", manifest["protocol"]["file"], "hashes != manifest protocol hashes")
+        report.add("assets", manifest.protocol.file, "hashes != manifest protocol hashes")
 
 
-def _check_content(root: Path, manifest: dict[str, Any], report: CheckReport) -> None:
+def _check_content(root: Path, data: dict[str, Any], report: CheckReport) -> None:
     """Every content check of a visual-tactile release."""
-    if parse_tactile_manifest(manifest)[1]:
+    manifest = parse_tactile_manifest(data)[0]
+    if manifest is None:
         for name, _ in CONTENT_CHECKS:
             report.skip(name, "manifest.json breaks its schema")
         return
@@ -326,7 +329,7 @@ def _check_content(root: Path, manifest: dict[str, Any], report: CheckReport) ->
                 report.skip(check, "trials.zarr is missing or malformed")
         else:
             with report.guard("labels", layout.TRIALS_ZARR):
-                protocol = json.loads((root / manifest["protocol"]["file"]).read_text())["protocol"]
+                protocol = json.loads((root / manifest.protocol.file).read_text())["protocol"]
                 bounds = _phase_bounds_s(manifest)
                 for row in rows:
                     _check_trial(row, arrays, protocol, bounds, report)
