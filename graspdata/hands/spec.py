@@ -282,12 +282,17 @@ def _check_roles(hand: HandSpec, roles: GraspRoles) -> None:
     digits = (roles.thumb, *roles.fingers)
     if sorted(digits) != sorted(hand.finger_names):
         raise ValueError(f"{hand.name}: {GRASP_ROLES_FILE} digits {digits} != {hand.finger_names}")
-    driven = [j for _, finger_roles in roles.joints for _, rjs in finger_roles for j in rjs]
+    driven = [
+        role_joint.joint
+        for _, finger_roles in roles.joints
+        for _, role_joints in finger_roles
+        for role_joint in role_joints
+    ]
     for finger, finger_roles in roles.joints:
         unknown = {role for role, _ in finger_roles} - set(PRESHAPE_ROLES)
         if finger not in digits or unknown:
             raise ValueError(f"{hand.name}: {GRASP_ROLES_FILE} names {finger!r} roles {unknown}")
-    names = [j.joint for j in driven] + [j for j, _ in roles.rest_fractions]
+    names = driven + [joint for joint, _ in roles.rest_fractions]
     if sorted(names) != sorted(hand.actuated_joint_names):
         raise ValueError(
             f"{hand.name}: {GRASP_ROLES_FILE} must set each actuated joint once; "
