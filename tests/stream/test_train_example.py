@@ -5,11 +5,14 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from graspdata.resources import pipeline_path
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "train_stream.py"
 
@@ -47,8 +50,14 @@ def test_trains_finetune_and_er_and_prints_the_metrics(release_path, capsys):
 
 @pytest.mark.slow
 def test_trains_on_the_quickstart_release(tmp_path):
+    # The quickstart's grasp stages only: its Cornell and tactile stages do not touch the grasp
+    # release, and CI's main job runs the whole quickstart after the tests anyway.
+    config = tmp_path / "quickstart-grasps.toml"
+    text = pipeline_path("quickstart").read_text()
+    stages = 'stages = ["objects", "sample", "simulate", "filter", "split", "release"]'
+    config.write_text(re.sub(r"^stages = .*$", stages, text, count=1, flags=re.M))
     subprocess.run(
-        [sys.executable, "-m", "graspdata.cli.main", "run", "-w", str(tmp_path / "W")],
+        [sys.executable, "-m", "graspdata.cli.main", "run", str(config), "-w", str(tmp_path / "W")],
         cwd=tmp_path,
         check=True,
         capture_output=True,
