@@ -22,24 +22,23 @@ import shutil
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationError
+from pydantic import Field
 
 from graspdata.atomic import sha256_json
 from graspdata.cornell import card
 from graspdata.cornell.benchmarks import MANIFEST, TASK_TABLE
 from graspdata.release.manifest import software_versions
 from graspdata.release.manifest_model import (
-    NAME,
     SEMVER,
     Count,
     FileEntry,
     Name,
     NonEmpty,
+    ReleaseIdentity,
     ReleasePath,
     Sha256,
-    Software,
     _Model,
-    validation_problems,
+    parse_model,
 )
 from graspdata.release.publish import BuiltRelease
 
@@ -76,16 +75,11 @@ class CornellLayout(_Model):
     data_card: ReleasePath
 
 
-class CornellManifest(_Model):
+class CornellManifest(ReleaseIdentity):
     """``RELEASE/manifest.json`` of a Cornell-benchmark release."""
 
     kind: Literal["cornell-benchmarks"]
     format_version: Annotated[str, Field(pattern=SEMVER)]
-    name: Annotated[str, Field(pattern=NAME)]
-    version: Annotated[str, Field(pattern=SEMVER)]
-    software: Software
-    pipeline_config: dict[str, Any]
-    pipeline_config_sha256: Sha256
     source: CornellSourceFacts
     benchmarks: dict[Name, BenchmarkSummary]
     layout: CornellLayout
@@ -94,10 +88,7 @@ class CornellManifest(_Model):
 
 def parse_cornell_manifest(data: Any) -> tuple[CornellManifest | None, list[str]]:
     """The typed manifest, or None with every way ``data`` breaks the model."""
-    try:
-        return CornellManifest.model_validate(data), []
-    except ValidationError as error:
-        return None, validation_problems(error)
+    return parse_model(CornellManifest, data)
 
 
 def benchmark_path(name: str) -> str:

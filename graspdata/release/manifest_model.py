@@ -15,7 +15,7 @@ Format history (``format_version``; the reader upgrades older manifests on read)
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -194,7 +194,27 @@ class FileEntry(_Model):
     bytes: Count
 
 
-class GraspManifest(_Model):
+ModelT = TypeVar("ModelT", bound=BaseModel)
+
+
+class ReleaseIdentity(_Model):
+    """The identity and provenance every release kind's manifest holds; each kind adds its
+    ``kind`` literal, its ``format_version`` and its content on top."""
+
+    name: Annotated[str, Field(pattern=NAME)]
+    version: Annotated[
+        str, Field(pattern=SEMVER, description="Semantic version of the content; immutable.")
+    ]
+    software: Software
+    pipeline_config: Annotated[
+        dict[str, Any], Field(description="The resolved pipeline config with effective settings.")
+    ]
+    pipeline_config_sha256: Annotated[
+        Sha256, Field(description="sha256 of the canonical JSON of pipeline_config.")
+    ]
+
+
+class GraspManifest(ReleaseIdentity):
     """``RELEASE/manifest.json`` of a grasp release: identity, provenance, layout, hashes.
 
     It holds no timestamps: the same inputs give the same bytes, so the sha256 of
@@ -206,17 +226,6 @@ class GraspManifest(_Model):
     kind: Literal["grasps"]
     format_version: Annotated[
         str, Field(pattern=SEMVER, description="Version of this release layout.")
-    ]
-    name: Annotated[str, Field(pattern=NAME)]
-    version: Annotated[
-        str, Field(pattern=SEMVER, description="Semantic version of the content; immutable.")
-    ]
-    software: Software
-    pipeline_config: Annotated[
-        dict[str, Any], Field(description="The resolved pipeline config with effective settings.")
-    ]
-    pipeline_config_sha256: Annotated[
-        Sha256, Field(description="sha256 of the canonical JSON of pipeline_config.")
     ]
     simulation: Simulation
     hand: Hand
@@ -276,7 +285,12 @@ def parse_grasp_manifest(data: Any) -> tuple[GraspManifest | None, list[str]]:
         return None, [
             f"format_version {version} cannot be read by this graspdata (reads {readable})"
         ]
+    return parse_model(GraspManifest, data)
+
+
+def parse_model(model: type[ModelT], data: Any) -> tuple[ModelT | None, list[str]]:
+    """``data`` as ``model``, or None with every way it breaks the model."""
     try:
-        return GraspManifest.model_validate(data), []
+        return model.model_validate(data), []
     except ValidationError as error:
         return None, validation_problems(error)

@@ -13,20 +13,19 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationError
+from pydantic import Field
 
 from graspdata.release.manifest_model import (
-    NAME,
     SEMVER,
     Count,
     FileEntry,
     Name,
     NonEmpty,
+    ReleaseIdentity,
     ReleasePath,
     Sha256,
-    Software,
     _Model,
-    validation_problems,
+    parse_model,
 )
 
 PhaseName = Literal["approach", "close", "wait", "lift", "hold"]
@@ -147,7 +146,7 @@ class TactileLayout(_Model):
     data_card: ReleasePath
 
 
-class TactileManifest(_Model):
+class TactileManifest(ReleaseIdentity):
     """``RELEASE/manifest.json`` of a visual-tactile release (kind ``visual-tactile``).
 
     Identity, provenance, sensors, conditions, layout and content hashes. No timestamps:
@@ -160,18 +159,6 @@ class TactileManifest(_Model):
     ]
     format_version: Annotated[
         str, Field(pattern=SEMVER, description="graspdata.tactile.layout.FORMAT_VERSION.")
-    ]
-    name: Annotated[str, Field(pattern=NAME)]
-    version: Annotated[
-        str, Field(pattern=SEMVER, description="Semantic version; immutable once published.")
-    ]
-    software: Software
-    pipeline_config: Annotated[
-        dict[str, Any],
-        Field(description="The resolved pipeline config (schemas/pipeline.schema.json)."),
-    ]
-    pipeline_config_sha256: Annotated[
-        Sha256, Field(description="sha256 of the canonical JSON of pipeline_config.")
     ]
     hand: TactileHand
     protocol: TactileProtocol
@@ -190,7 +177,4 @@ class TactileManifest(_Model):
 
 def parse_tactile_manifest(data: Any) -> tuple[TactileManifest | None, list[str]]:
     """The typed manifest, or None with every way ``data`` breaks the model."""
-    try:
-        return TactileManifest.model_validate(data), []
-    except ValidationError as error:
-        return None, validation_problems(error)
+    return parse_model(TactileManifest, data)
