@@ -13,6 +13,7 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -257,7 +258,15 @@ def _load_grasp_roles(path: Path) -> GraspRoles | None:
     if not path.is_file():
         return None
     raw = path.read_bytes()
-    data = json.loads(raw)
+    try:
+        return _parse_grasp_roles(json.loads(raw), hashlib.sha256(raw).hexdigest())
+    except (KeyError, TypeError, ValueError, AttributeError) as error:
+        problem = f"{type(error).__name__}: {error}"
+        raise ValueError(f"{path}: not a grasp roles file ({problem})") from None
+
+
+def _parse_grasp_roles(data: dict[str, Any], sha256: str) -> GraspRoles:
+    """The roles of a parsed ``grasp_roles.json``; a missing key raises ``KeyError``."""
     joints = tuple(
         (
             finger,
@@ -273,7 +282,7 @@ def _load_grasp_roles(path: Path) -> GraspRoles | None:
         fingers=tuple(data["fingers"]),
         joints=joints,
         rest_fractions=tuple((j, float(f)) for j, f in data.get("rest_fractions", {}).items()),
-        sha256=hashlib.sha256(raw).hexdigest(),
+        sha256=sha256,
     )
 
 

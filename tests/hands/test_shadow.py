@@ -127,3 +127,11 @@ def test_a_hand_folder_without_roles_loads_but_cannot_be_sampled(hand, tmp_path)
     assert spec.model_sha256 == hand.model_sha256  # the roles are not part of the model
     with pytest.raises(ValueError, match="cannot be sampled"):
         spec.rest_theta()
+
+
+def test_a_malformed_roles_file_is_named_in_the_error(hand, tmp_path):
+    folder = tmp_path / "shadow"
+    shutil.copytree(hand.mjcf_path.parent, folder)
+    (folder / GRASP_ROLES_FILE).write_text('{"thumb": "thumb", "joints": {}}')
+    with pytest.raises(ValueError, match=f"{GRASP_ROLES_FILE}: not a grasp roles file"):
+        load_hand_spec(folder)
