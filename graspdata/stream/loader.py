@@ -9,10 +9,13 @@ stream; ``batch_size=loader_batch_size`` and ``collate_grasps`` for a per-sample
 
 A batched stream's workers send ``batches_per_transfer`` consecutive batches at a time
 (by default about 8 MiB of them, ``default_batches_per_transfer``),
-packed in one shared-memory buffer (``graspdata.stream.transfer``): per batch, the
-trainer's process then only slices views, and with ``pin_memory=True`` the
-DataLoader's pin thread pins each buffer. ``prefetch_factor`` counts batches per
-worker, as in a plain DataLoader, rounded up to whole transfers.
+packed in one shared-memory buffer (``graspdata.stream.transfer``). A background
+thread of the trainer's process copies each transfer out and makes its batches'
+tensors, so the training loop only takes them; with ``pin_memory=True`` the
+DataLoader's pin thread does the copy, into page-locked memory. Workers started by
+``fork`` fill slots made before the fork (``TransferChannel``'s arena), which the
+next iteration of the process reuses once an epoch ended cleanly. ``prefetch_factor``
+counts batches per worker, as in a plain DataLoader, rounded up to whole transfers.
 
 With ``persistent_workers=True`` the workers outlive the epoch: the stream then keeps
 its epoch and resume point in shared memory (``share_progress``), so ``set_epoch`` and
@@ -43,13 +46,12 @@ SAMPLE_BYTES = 256
 POINT_BYTES = 12  # float32 x, y, z
 
 
-def default_batches_per_transfer(stream: ExperienceStream) -> int:
-    """Whole batches of a batched ``stream`` in about ``TRANSFER_BYTES`` (at least one).
+def batch_bytes(stream: ExperienceStream) -> int:
+    """About the bytes of one batch of a batched ``stream``, from the layout.
 
-    Estimated from the layout: a batch holds a cloud of the release's points per
-    experience it spans (two at an ordered stream's experience boundary; up to one per
-    sample in the IID view), or per sample with ``clouds="per_sample"`` (12.6 MB a batch
-    of 512 at 2048 points, so one batch a transfer).
+    A batch holds a cloud of the release's points per experience it spans (two at an
+    ordered stream's experience boundary; up to one per sample in the IID view), or per
+    sample with ``clouds="per_sample"`` (12.6 MB a batch of 512 at 2048 points).
     """
     assert stream.batch_size is not None
     cloud_bytes = stream.release.manifest.counts.points_per_cloud * POINT_BYTES
@@ -59,8 +61,12 @@ def default_batches_per_transfer(stream: ExperienceStream) -> int:
         clouds = min(stream.batch_size, len(stream.experiences))
     else:
         clouds = 2
-    batch_bytes = stream.batch_size * SAMPLE_BYTES + clouds * cloud_bytes
-    return max(1, TRANSFER_BYTES // batch_bytes)
+    return stream.batch_size * SAMPLE_BYTES + clouds * cloud_bytes
+
+
+def default_batches_per_transfer(stream: ExperienceStream) -> int:
+    """Whole batches of a batched ``stream`` in about ``TRANSFER_BYTES`` (at least one)."""
+    return max(1, TRANSFER_BYTES // batch_bytes(stream))
 
 
 class StreamLoader(DataLoader):
@@ -107,7 +113,7 @@ class StreamLoader(DataLoader):
             self._feeder = None
         self.samples_consumed = self.stream.start_position
         if self.batches_per_transfer and (self._channel is None or not self.persistent_workers):
-            self._channel = TransferChannel(self.num_workers)  # for the workers about to start
+            self._channel = self._new_channel()  # for the workers about to start
         if self.num_workers > 0:  # parsed once here, not in every worker of every epoch
             for relpath in sorted({e.grasps_file for e in self.stream.experiences}):
                 self.stream.release.parquet_footer(relpath)
@@ -123,13 +129,29 @@ class StreamLoader(DataLoader):
             items = iter(self._feeder)
         try:
             for item in items:
-                for batch in item if isinstance(item, PackedBatches) else (item,):
+                for batch in item if isinstance(item, PackedBatches | list) else (item,):
                     self.samples_consumed += len(batch["experience"])
                     yield batch
+            if self._channel is not None and not self.persistent_workers:
+                self._channel.recycle()  # every worker finished: its arena serves the next
+                self._channel = None
         finally:
             if self._feeder is not None:
                 self._feeder.stop()
                 self._feeder = None
+
+    def _new_channel(self) -> TransferChannel:
+        """A channel whose arena holds each worker's slots in flight, for forked workers.
+
+        In flight per worker: the transfers the DataLoader prefetches, the one being
+        filled and the one being copied out. A larger transfer gets a named slot.
+        """
+        context = self.multiprocessing_context or torch.multiprocessing
+        if context.get_start_method() != "fork":
+            return TransferChannel(self.num_workers)
+        assert self.prefetch_factor is not None
+        nbytes = self.batches_per_transfer * batch_bytes(self.stream)
+        return TransferChannel(self.num_workers, self.prefetch_factor + 2, nbytes + nbytes // 4)
 
     def state_dict(self) -> dict[str, Any]:
         """The stream's state with the samples this loader has handed out this epoch."""
@@ -148,8 +170,9 @@ class _Feeder:
     """Receives the workers' transfers and copies them out beside the training loop.
 
     What the DataLoader's pin thread does when it pins, for loaders that do not pin:
-    receiving a transfer and copying it out of its slot (about 1 ms per transfer here)
-    then runs while the trainer's step runs, not in its loop. One transfer waits ready.
+    receiving a transfer, copying it out of its slot (about 1 ms per transfer here) and
+    making its batches' tensors then run while the trainer's step runs, not in its
+    loop. One transfer waits ready, as a list of batches.
     """
 
     def __init__(self, items: Iterator[Any]) -> None:
@@ -163,7 +186,7 @@ class _Feeder:
     def _run(self, items: Iterator[Any]) -> None:
         try:
             for item in items:
-                self._put(item.take() if isinstance(item, PackedBatches) else item)
+                self._put(list(item.take()) if isinstance(item, PackedBatches) else item)
                 if self._stopping.is_set():
                     return
             self._put(_END)

@@ -14,6 +14,13 @@ message costs the worker 2–5 ms (``docs/benchmarks.md#streaming``). So:
   page-locked memory when the DataLoader's pin thread asks (``pin_memory``), and
   hands the slot back through a pipe. A worker that finds no free slot makes a new
   one, so it never waits for the trainer;
+- for workers started by ``fork`` the channel makes each worker's first slots before
+  the fork, as anonymous shared memory both processes map (``arena``): no segment is
+  created, named or attached per epoch. A loader iteration that ended cleanly hands
+  those regions on to the next channel of the process (``recycle``), whose fresh
+  workers then find their pages already there. A fresh worker used to spend about
+  50 ms of each epoch creating and first-touching a dozen named segments
+  (``docs/benchmarks.md#streaming``);
 - a new epoch of a worker frees all its slots: the DataLoader drops what was still
   in flight from an abandoned epoch without reading it.
 
@@ -24,8 +31,12 @@ the message, as numpy bytes.
 from __future__ import annotations
 
 import functools
+import math
+import mmap
 import multiprocessing
 import secrets
+import sys
+import threading
 import weakref
 from collections.abc import Iterator, Mapping, Sequence
 from multiprocessing.connection import Connection
@@ -44,6 +55,65 @@ Layout = dict[str, ArraySlot]
 # Channels alive in this process, by token: a received message finds its pool here.
 _CHANNELS: weakref.WeakValueDictionary[str, TransferChannel] = weakref.WeakValueDictionary()
 
+# The pool name of a message whose slot is in the channel's pre-fork arena.
+ARENA = "arena"
+# Arena regions of channels whose iteration ended cleanly, kept for the next channel of
+# this process (their pages stay allocated), at most ``_SPARE_BYTES`` of them.
+_SPARE_REGIONS: list[mmap.mmap] = []
+_SPARE_BYTES = 256 << 20
+
+
+# Buffers that transfers are copied out into, reused once no batch refers to them: a new
+# 8 MiB buffer costs ~4.5 ms of page faults here, a reused one ~0.6 ms for the copy.
+_COPY_BUFFERS: list[torch.Tensor] = []
+_COPY_BUFFERS_KEPT = 8
+_COPY_LOCK = threading.Lock()
+_storage_use_count = getattr(torch._C, "_storage_Use_Count", None)
+
+
+def _copy_buffer(nbytes: int) -> torch.Tensor:
+    """``nbytes`` of this process's memory for a copy, in a kept buffer no batch uses.
+
+    A batch's tensors share the buffer's storage and its string arrays refer to the
+    buffer tensor, so a kept buffer is free when neither count exceeds this list's
+    own. Without torch's storage count (a private function) nothing is reused.
+    """
+    with _COPY_LOCK:
+        free = [i for i in range(len(_COPY_BUFFERS)) if _unreferenced(i)]
+        fitting = [i for i in free if _COPY_BUFFERS[i].numel() >= nbytes]
+        if fitting:
+            return _COPY_BUFFERS[fitting[0]][:nbytes]
+        buffer = torch.empty(nbytes + nbytes // 4, dtype=torch.uint8)  # room to vary
+        if _storage_use_count is not None:  # else none could be known free: keep none
+            if len(_COPY_BUFFERS) < _COPY_BUFFERS_KEPT:
+                _COPY_BUFFERS.append(buffer)
+            elif free:  # too small: the smallest free one makes room
+                _COPY_BUFFERS[min(free, key=lambda i: _COPY_BUFFERS[i].numel())] = buffer
+        return buffer[:nbytes]
+
+
+def _unreferenced(index: int) -> bool:
+    """Whether kept copy buffer ``index`` is referred to by the list alone."""
+    if _storage_use_count is None:
+        return False
+    storage = _COPY_BUFFERS[index].untyped_storage()
+    # The list's tensor holds the storage once, ``storage`` once; the list and the
+    # argument hold the tensor.
+    return _storage_use_count(storage._cdata) == 2 and sys.getrefcount(_COPY_BUFFERS[index]) == 2
+
+
+@functools.cache
+def _torch_dtype(dtype: np.dtype) -> torch.dtype:
+    return torch.from_numpy(np.empty(0, dtype)).dtype
+
+
+def _shared_region(nbytes: int) -> mmap.mmap:
+    """A spare region of at least ``nbytes``, else a new anonymous shared mapping."""
+    for index, region in enumerate(_SPARE_REGIONS):
+        if len(region) >= nbytes:
+            return _SPARE_REGIONS.pop(index)
+    return mmap.mmap(-1, nbytes, flags=mmap.MAP_SHARED)  # inherited by forked children
+
 
 @functools.cache
 def _numpy_dtype(dtype_str: str) -> np.dtype:
@@ -51,17 +121,80 @@ def _numpy_dtype(dtype_str: str) -> np.dtype:
 
 
 def plan(batches: Sequence[Mapping[str, Any]]) -> tuple[list[Layout], int]:
-    """Where each array of ``batches`` goes in one buffer, and the buffer's size in bytes."""
-    layouts: list[Layout] = []
+    """Where each array of ``batches`` goes in one buffer, and the buffer's size in bytes.
+
+    The arrays of one name follow each other, batch after batch, in one run aligned at
+    its start: the receiver then makes a name's tensors for all the batches with one
+    ``split`` of one view (``batch_views``) instead of one view per array.
+    """
+    names = list(dict.fromkeys(name for batch in batches for name in batch))
+    layouts: list[Layout] = [{} for _ in batches]
     offset = 0
-    for batch in batches:
-        layout: Layout = {}
-        for name, value in batch.items():
-            offset = -(-offset // _ALIGN) * _ALIGN
-            layout[name] = (offset, value.dtype.str, tuple(value.shape))
-            offset += value.nbytes
-        layouts.append(layout)
+    for name in names:
+        offset = -(-offset // _ALIGN) * _ALIGN
+        for batch, layout in zip(batches, layouts, strict=True):
+            if name in batch:
+                value = batch[name]
+                layout[name] = (offset, value.dtype.str, tuple(value.shape))
+                offset += value.nbytes
     return layouts, offset
+
+
+def batch_views(buffer: torch.Tensor, layouts: Sequence[Layout]) -> list[dict[str, Any]]:
+    """The batches laid out by ``plan`` in ``buffer``: tensor views, string arrays as numpy.
+
+    A name whose arrays form one run of one dtype and row shape is one view split into
+    the batches' rows; any other array gets a view of its own. The tensors are torch
+    views, not ``from_numpy`` ones: freeing a tensor over numpy memory releases the GIL,
+    which made the trainer's loop wait on the transfer thread once per transfer.
+    """
+    batches: list[dict[str, Any]] = [{} for _ in layouts]
+    names = list(dict.fromkeys(name for layout in layouts for name in layout))
+    raw: np.ndarray | None = None
+    for name in names:
+        places = [layout.get(name) for layout in layouts]
+        run = _run(places)
+        if run is not None:
+            offset, dtype, rows, row_shape = run
+            whole = _tensor_view(buffer, offset, dtype, (sum(rows), *row_shape))
+            for batch, piece in zip(batches, whole.split(rows), strict=True):
+                batch[name] = piece
+            continue
+        for batch, place in zip(batches, places, strict=True):
+            if place is None:
+                continue
+            offset, dtype_str, shape = place
+            dtype = _numpy_dtype(dtype_str)
+            if dtype.kind in "US":
+                raw = buffer.numpy() if raw is None else raw
+                batch[name] = np.ndarray(shape, dtype, raw, offset)
+            else:
+                batch[name] = _tensor_view(buffer, offset, dtype, shape)
+    return batches
+
+
+def _tensor_view(
+    buffer: torch.Tensor, offset: int, dtype: np.dtype, shape: tuple[int, ...]
+) -> torch.Tensor:
+    nbytes = math.prod(shape) * dtype.itemsize
+    return buffer[offset : offset + nbytes].view(_torch_dtype(dtype)).view(shape)
+
+
+def _run(places: Sequence[ArraySlot | None]) -> tuple[int, np.dtype, list[int], tuple] | None:
+    """(offset, dtype, rows per batch, row shape) when ``places`` are one numeric run."""
+    if not places or any(place is None for place in places):
+        return None
+    first_offset, dtype_str, first_shape = places[0]  # type: ignore[misc]
+    dtype = _numpy_dtype(dtype_str)
+    if dtype.kind in "USO" or not first_shape:
+        return None
+    row_shape, rows, expected = first_shape[1:], [], first_offset
+    for offset, other_dtype, shape in places:  # type: ignore[misc]
+        if other_dtype != dtype_str or shape[1:] != row_shape or offset != expected:
+            return None
+        rows.append(shape[0])
+        expected += math.prod(shape) * dtype.itemsize
+    return first_offset, dtype, rows, row_shape
 
 
 def fill(buffer: torch.Tensor, batches: Sequence[Mapping[str, Any]], layouts: list[Layout]) -> None:
@@ -130,10 +263,15 @@ class PackedBatches:
         channel = _CHANNELS.get(channel_token)
         if channel is None:
             raise RuntimeError("a transfer arrived for a loader iteration that has ended")
-        copy = torch.empty(nbytes, dtype=torch.uint8, pin_memory=pinned)
+        copy = (
+            torch.empty(nbytes, dtype=torch.uint8, pin_memory=True)
+            if pinned
+            else _copy_buffer(nbytes)
+        )
+        source = channel.arena[worker][slot] if pool == ARENA else channel.received[pool, slot]
         # numpy's copy runs on this thread; torch's would start intra-op threads, which
         # spin against the workers on a machine with few cores (5 ms instead of 0.1 ms).
-        np.copyto(copy.numpy(), channel.received[pool, slot].numpy()[:nbytes])
+        np.copyto(copy.numpy(), source.numpy()[:nbytes])
         channel.release(worker, pool, slot)
         return PackedBatches(copy, self.layouts)
 
@@ -151,42 +289,49 @@ class PackedBatches:
         local = self if isinstance(self.buffer, torch.Tensor) and self.slot is None else self.take()
         buffer = local.buffer
         assert isinstance(buffer, torch.Tensor)
-        raw = buffer.numpy()
-        for layout in self.layouts:
-            batch: dict[str, Any] = {}
-            for name, (offset, dtype_str, shape) in layout.items():
-                array = np.ndarray(shape, _numpy_dtype(dtype_str), raw, offset)
-                batch[name] = array if array.dtype.kind in "US" else torch.from_numpy(array)
-            yield batch
+        yield from batch_views(buffer, self.layouts)
 
 
 class _WorkerPool:
-    """A worker's shared-memory buffers and which of them the trainer has handed back."""
+    """A worker's shared-memory buffers and which of them the trainer has handed back.
 
-    def __init__(self, returns: Connection) -> None:
+    ``arena``: buffers the trainer's process maps already (made before the fork); they
+    are used first and never replaced. Named buffers are made when none is free.
+    """
+
+    def __init__(self, returns: Connection, arena: Sequence[torch.Tensor] = ()) -> None:
         self.token = secrets.token_hex(8)
         self.returns = returns
+        self.arena = list(arena)
+        self.arena_free = [True] * len(self.arena)
         self.buffers: list[torch.Tensor] = []
         self.free: list[bool] = []
 
     def new_epoch(self) -> None:
         """Every slot free: what an abandoned epoch left in flight is never read."""
         self._collect()
+        self.arena_free = [True] * len(self.arena)
         self.free = [True] * len(self.buffers)
 
     def _collect(self) -> None:
         while self.returns.poll():
             pool, slot = self.returns.recv_bytes().decode().split(":")
-            if pool == self.token:
+            if pool == ARENA:
+                self.arena_free[int(slot)] = True
+            elif pool == self.token:
                 self.free[int(slot)] = True
 
-    def acquire(self, nbytes: int) -> tuple[int, bool]:
-        """A free slot of at least ``nbytes`` and whether its buffer is new."""
+    def acquire(self, nbytes: int) -> tuple[str, int, torch.Tensor, bool]:
+        """A free slot of at least ``nbytes``: (pool name, slot, buffer, buffer is new)."""
         self._collect()
+        for slot, buffer in enumerate(self.arena):
+            if self.arena_free[slot] and buffer.numel() >= nbytes:
+                self.arena_free[slot] = False
+                return ARENA, slot, buffer, False
         for slot, buffer in enumerate(self.buffers):
             if self.free[slot] and buffer.numel() >= nbytes:
                 self.free[slot] = False
-                return slot, False
+                return self.token, slot, buffer, False
         # By name, not by file descriptor: a descriptor costs a socket round trip per
         # message. Only this worker process sends tensors.
         torch.multiprocessing.set_sharing_strategy("file_system")
@@ -196,9 +341,9 @@ class _WorkerPool:
         if replace is None:
             self.buffers.append(buffer)
             self.free.append(False)
-            return len(self.buffers) - 1, True
+            return self.token, len(self.buffers) - 1, buffer, True
         self.buffers[replace], self.free[replace] = buffer, False
-        return replace, True
+        return self.token, replace, buffer, True
 
 
 class TransferChannel:
@@ -206,19 +351,30 @@ class TransferChannel:
 
     Made in the trainer's process before the workers start; each worker uses its copy
     (``pack`` in the worker), the trainer's process ``received`` and ``release``.
+    ``arena_slots`` regions of ``arena_bytes`` per worker are made here, for workers
+    that ``fork`` inherits them (a spawned worker's copy has none and names its slots).
     """
 
-    def __init__(self, num_workers: int) -> None:
+    def __init__(self, num_workers: int, arena_slots: int = 0, arena_bytes: int = 0) -> None:
         self.token = secrets.token_hex(8)
         pipes = [multiprocessing.Pipe(duplex=False) for _ in range(num_workers)]
         self._returns = [receiver for receiver, _ in pipes]
         self._senders = [sender for _, sender in pipes]
         self.received: dict[tuple[str, int], torch.Tensor] = {}
+        self._regions = [
+            [_shared_region(arena_bytes) for _ in range(arena_slots if arena_bytes else 0)]
+            for _ in range(num_workers)
+        ]
+        self.arena = [
+            [torch.frombuffer(region, dtype=torch.uint8) for region in regions]
+            for regions in self._regions
+        ]
         self._pool: _WorkerPool | None = None
         _CHANNELS[self.token] = self
 
     def __getstate__(self) -> dict[str, Any]:
-        return {**self.__dict__, "received": {}, "_pool": None}
+        empty = [[] for _ in self.arena]  # mappings do not travel: a spawned worker names
+        return {**self.__dict__, "received": {}, "_pool": None, "_regions": empty, "arena": empty}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
@@ -226,7 +382,7 @@ class TransferChannel:
     def start_epoch(self, worker: int) -> None:
         """Called by worker ``worker`` as its epoch begins."""
         if self._pool is None:
-            self._pool = _WorkerPool(self._returns[worker])
+            self._pool = _WorkerPool(self._returns[worker], self.arena[worker])
         self._pool.new_epoch()
 
     def pack(self, worker: int, batches: Sequence[Mapping[str, Any]]) -> PackedBatches:
@@ -235,12 +391,25 @@ class TransferChannel:
             self.start_epoch(worker)
         assert self._pool is not None
         layouts, nbytes = plan(batches)
-        slot, new = self._pool.acquire(nbytes)
-        buffer = self._pool.buffers[slot]
+        pool, slot, buffer, new = self._pool.acquire(nbytes)
         fill(buffer, batches, layouts)
-        key = (self.token, self._pool.token, worker, slot, nbytes)
+        key = (self.token, pool, worker, slot, nbytes)
         return PackedBatches(buffer if new else None, layouts, key)
 
     def release(self, worker: int, pool: str, slot: int) -> None:
         """Hand a slot back to its worker (in the trainer's process)."""
         self._senders[worker].send_bytes(f"{pool}:{slot}".encode())
+
+    def recycle(self) -> None:
+        """Keep this channel's arena for the next channel (its workers are done with it).
+
+        Only after an iteration that every worker finished: a worker of an abandoned
+        one may still be filling a slot, so that channel's regions are dropped instead.
+        """
+        self.arena = [[] for _ in self.arena]
+        kept = sum(len(region) for region in _SPARE_REGIONS)
+        for region in (region for regions in self._regions for region in regions):
+            if kept + len(region) <= _SPARE_BYTES:
+                _SPARE_REGIONS.append(region)
+                kept += len(region)
+        self._regions = [[] for _ in self._regions]

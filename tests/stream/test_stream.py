@@ -13,6 +13,7 @@ from graspdata.stream import (
     StreamLoader,
     collate_grasps,
     collate_grasps_stacked_clouds,
+    transfer,
 )
 from graspdata.transforms import Augmentation
 
@@ -367,3 +368,23 @@ def test_the_default_transfer_holds_about_8_mib_of_whole_batches(release):
     assert default_batches_per_transfer(iid) == max(
         1, TRANSFER_BYTES // (512 * 256 + clouds * 12 * points)
     )
+
+
+def test_forked_workers_use_the_arena_and_a_clean_epoch_hands_it_on(release, monkeypatch):
+    """Real workers fill the pre-fork slots; only an epoch every worker finished recycles."""
+    monkeypatch.setattr(transfer, "_SPARE_REGIONS", [])
+    persistent = StreamLoader(
+        ExperienceStream(release, batch_size=5), num_workers=2, persistent_workers=True
+    )
+    for epoch in (0, 1):
+        persistent.stream.set_epoch(epoch)
+        assert ids_of(persistent) == ids_of(ExperienceStream(release, batch_size=5, epoch=epoch))
+    assert persistent._channel is not None and persistent._channel.received == {}  # no names
+
+    fresh = StreamLoader(ExperienceStream(release, batch_size=5), num_workers=2)
+    for index, _ in enumerate(fresh):
+        if index == 1:
+            break  # abandoned: a worker may still be filling a slot
+    assert transfer._SPARE_REGIONS == []
+    assert ids_of(fresh) == ids_of(ExperienceStream(release, batch_size=5))
+    assert len(transfer._SPARE_REGIONS) == 2 * (fresh.prefetch_factor + 2)

@@ -12,7 +12,8 @@ import torch
 import torch.multiprocessing  # noqa: F401  (registers the tensor reductions)
 from torch.utils.data._utils.pin_memory import pin_memory
 
-from graspdata.stream.transfer import PackedBatches, TransferChannel
+from graspdata.stream import transfer
+from graspdata.stream.transfer import PackedBatches, TransferChannel, batch_views, fill, plan
 
 
 def _batches(count: int, rows: int = 5, seed: int = 0) -> list[dict[str, np.ndarray]]:
@@ -140,3 +141,62 @@ def _restore_sharing_strategy():
     strategy = torch.multiprocessing.get_sharing_strategy()
     yield
     torch.multiprocessing.set_sharing_strategy(strategy)
+
+
+def test_each_name_is_one_run_and_other_shapes_get_views_of_their_own():
+    batches = _batches(3)
+    batches[1]["joint_angles"] = np.ones((5, 16), np.float32)  # another row shape
+    layouts, nbytes = plan(batches)
+    for name in ("points", "success"):  # batch after batch, no gap
+        offsets = [layout[name][0] for layout in layouts]
+        sizes = [batch[name].nbytes for batch in batches]
+        assert offsets[1:] == [o + s for o, s in zip(offsets, sizes, strict=False)][:-1]
+    buffer = torch.zeros(nbytes, dtype=torch.uint8)
+    fill(buffer, batches, layouts)
+    for got, want in zip(batch_views(buffer, layouts), batches, strict=True):
+        _assert_same(got, want)
+
+
+def test_a_copy_buffer_is_reused_only_once_no_batch_refers_to_it(monkeypatch):
+    monkeypatch.setattr(transfer, "_COPY_BUFFERS", [])
+    if transfer._storage_use_count is None:
+        pytest.skip("this torch has no storage use count: copy buffers are never reused")
+    channel = TransferChannel(num_workers=1, arena_slots=2, arena_bytes=1 << 20)
+
+    def received(seed: int) -> list[dict]:
+        return list(_send(channel.pack(0, _batches(2, seed=seed))))
+
+    first = received(1)
+    address = first[0]["joint_angles"].untyped_storage().data_ptr()
+    del first
+    again = received(2)  # nothing held: the same memory
+    assert again[0]["joint_angles"].untyped_storage().data_ptr() == address
+    tensor, strings = again[1]["joint_angles"].clone(), again[1]["grasp_id"].copy()
+    held_tensor, held_strings = again[1]["joint_angles"], again[0]["grasp_id"]
+    del again
+    for seed in range(3, 6):  # each needs another buffer while the two are held
+        later = received(seed)
+        assert later[0]["joint_angles"].untyped_storage().data_ptr() != address
+    assert torch.equal(held_tensor, tensor)
+    np.testing.assert_array_equal(held_strings, _batches(2, seed=2)[0]["grasp_id"])
+    del held_tensor, later
+    assert received(7)[0]["joint_angles"].untyped_storage().data_ptr() != address  # strings
+    np.testing.assert_array_equal(strings, _batches(2, seed=2)[1]["grasp_id"])
+    del held_strings
+    assert received(8)[0]["joint_angles"].untyped_storage().data_ptr() == address
+
+
+def test_arena_slots_need_no_named_segment_and_serve_the_next_channel(monkeypatch):
+    monkeypatch.setattr(transfer, "_SPARE_REGIONS", [])
+    channel = TransferChannel(num_workers=2, arena_slots=2, arena_bytes=1 << 20)
+    message = channel.pack(1, _batches(2))
+    assert message.buffer is None and message.slot[1] == transfer.ARENA  # nothing to send
+    for got, want in zip(_send(message), _batches(2), strict=True):
+        _assert_same(got, want)
+    assert channel.received == {}
+    regions = {id(region) for worker in channel._regions for region in worker}
+    channel.recycle()
+    reused = TransferChannel(num_workers=2, arena_slots=2, arena_bytes=1 << 20)
+    assert {id(region) for worker in reused._regions for region in worker} == regions
+    reused.pack(0, _batches(1, rows=40000))  # bigger than a region: a named slot
+    assert len(reused._pool.buffers) == 1
