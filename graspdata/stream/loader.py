@@ -25,7 +25,7 @@ resumable as without them.
 
 from __future__ import annotations
 
-import queue
+import collections
 import threading
 from collections.abc import Iterator
 from typing import Any
@@ -172,11 +172,20 @@ class _Feeder:
     What the DataLoader's pin thread does when it pins, for loaders that do not pin:
     receiving a transfer, copying it out of its slot (about 1 ms per transfer here) and
     making its batches' tensors then run while the trainer's step runs, not in its
-    loop. One transfer waits ready, as a list of batches.
+    loop. Up to ``READY_TRANSFERS`` wait ready, each a list of batches.
+
+    When they are all waiting, this thread looks again every ``POLL_S`` instead of being
+    woken by the trainer's take: woken then, it ran its 1-2 ms of Python (the DataLoader's
+    receive, the copy) just as the trainer's thread wanted the GIL back, and the training
+    loop waited 1.5-2 ms at every transfer (docs/benchmarks.md, Streaming).
     """
 
+    READY_TRANSFERS = 2
+    POLL_S = 0.002
+
     def __init__(self, items: Iterator[Any]) -> None:
-        self._ready: queue.Queue[Any] = queue.Queue(maxsize=1)
+        self._ready: collections.deque[Any] = collections.deque()
+        self._arrived = threading.Condition()
         self._stopping = threading.Event()
         self._thread = threading.Thread(
             target=self._run, args=(items,), name="graspdata-transfer", daemon=True
@@ -194,16 +203,19 @@ class _Feeder:
             self._put(_Failure(error))
 
     def _put(self, item: Any) -> None:
-        while not self._stopping.is_set():
-            try:
-                self._ready.put(item, timeout=0.05)
+        while len(self._ready) >= self.READY_TRANSFERS:
+            if self._stopping.wait(self.POLL_S):
                 return
-            except queue.Full:
-                continue
+        with self._arrived:
+            self._ready.append(item)
+            self._arrived.notify()
 
     def __iter__(self) -> Iterator[Any]:
         while True:
-            item = self._ready.get()
+            if not self._ready:
+                with self._arrived:
+                    self._arrived.wait_for(lambda: bool(self._ready))
+            item = self._ready.popleft()
             if item is _END:
                 return
             if isinstance(item, _Failure):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import pickle
+import time
 from multiprocessing.reduction import ForkingPickler
 
 import numpy as np
@@ -13,6 +14,7 @@ import torch.multiprocessing  # noqa: F401  (registers the tensor reductions)
 from torch.utils.data._utils.pin_memory import pin_memory
 
 from graspdata.stream import transfer
+from graspdata.stream.loader import _Feeder
 from graspdata.stream.transfer import PackedBatches, TransferChannel, batch_views, fill, plan
 
 
@@ -200,3 +202,31 @@ def test_arena_slots_need_no_named_segment_and_serve_the_next_channel(monkeypatc
     assert {id(region) for worker in reused._regions for region in worker} == regions
     reused.pack(0, _batches(1, rows=40000))  # bigger than a region: a named slot
     assert len(reused._pool.buffers) == 1
+
+
+def test_the_feeder_keeps_two_ready_stops_while_full_and_hands_on_an_error():
+    produced = []
+
+    def items():
+        for index in range(10):
+            produced.append(index)
+            yield index
+
+    feeder = _Feeder(items())
+    iterator = iter(feeder)
+    assert next(iterator) == 0
+    time.sleep(0.05)
+    assert len(produced) == 1 + _Feeder.READY_TRANSFERS + 1  # taken, ready, and one waiting
+    started = time.perf_counter()
+    feeder.stop()
+    assert time.perf_counter() - started < 1 and not feeder._thread.is_alive()
+
+    def failing():
+        yield 1
+        raise OSError("worker read failed")
+
+    iterator = iter(_Feeder(failing()))
+    assert next(iterator) == 1
+    with pytest.raises(OSError, match="worker read failed"):
+        next(iterator)
+    assert list(_Feeder(iter(range(5)))) == [0, 1, 2, 3, 4]
