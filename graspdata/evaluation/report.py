@@ -9,7 +9,8 @@ row has no settled grasp). The same per object set (the object table's ``source`
 failure reasons; contacts per finger of the successes; and the **diversity** of the
 successful grasps as DexGraspNet measures it: per joint, the entropy (nats) of the
 histogram of the generated angles over 100 equal bins of the joint's range, then the
-mean over joints (0: every success has the same θ; ln 100 = 4.6 at most).
+mean over the hand's independent joints (``graspdata.sim.diversity.entropy_joints``;
+0: every success has the same θ; ln 100 = 4.6 at most).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import pyarrow as pa
 
 from graspdata.atomic import write_bytes_atomic, write_json_atomic
 from graspdata.release.datacard import markdown_table, save_png
-from graspdata.sim.diversity import ENTROPY_BINS, joint_entropy
+from graspdata.sim.diversity import ENTROPY_BINS, joint_entropy, mean_entropy
 
 SUMMARY = "summary.json"
 REPORT = "report.md"
@@ -58,8 +59,14 @@ def summarize(
     finger_names: Sequence[str],
     joint_limits: tuple[np.ndarray, np.ndarray],
     protocol: dict[str, Any],
+    entropy_joints: Sequence[int] | None = None,
 ) -> dict[str, Any]:
-    """Everything ``summary.json`` holds (see the module docstring)."""
+    """Everything ``summary.json`` holds (see the module docstring).
+
+    ``entropy_joints``: the joints the mean entropy is over (default: all).
+    """
+    if entropy_joints is None:
+        entropy_joints = range(len(joint_limits[0]))
     rows = outcomes.to_pylist()
     methods = list(dict.fromkeys(r["method"] for r in rows))
     result: dict[str, Any] = {"protocol": protocol, "methods": {}}
@@ -95,8 +102,9 @@ def summarize(
                 for i, f in enumerate(finger_names)
             },
             "diversity": {
-                "joint_entropy_nats_mean": float(np.mean(entropies)) if entropies else 0.0,
+                "joint_entropy_nats_mean": mean_entropy(entropies, list(entropy_joints)),
                 "joint_entropy_nats": [round(e, 6) for e in entropies],
+                "mean_over_joints": list(entropy_joints),
                 "bins": ENTROPY_BINS,
             },
         }
@@ -177,8 +185,9 @@ def render_report(summary: dict[str, Any]) -> str:
             markdown_table(["finger", "contacts (mean)", "touching (%)"], fingers),
             "",
             f"Diversity of the successful grasps: mean joint-angle entropy "
-            f"{diversity['joint_entropy_nats_mean']:.3f} nats ({diversity['bins']} bins per "
-            f"joint range, at most {math.log(diversity['bins']):.2f}).",
+            f"{diversity['joint_entropy_nats_mean']:.3f} nats over the hand's "
+            f"{len(diversity['mean_over_joints'])} independent joints ({diversity['bins']} "
+            f"bins per joint range, at most {math.log(diversity['bins']):.2f}).",
             "",
         ]
         if m["invalid_reasons"]:

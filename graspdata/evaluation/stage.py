@@ -31,6 +31,7 @@ from graspdata.evaluation.run import (
     run_planned,
 )
 from graspdata.evaluation.source import open_source
+from graspdata.sim.diversity import entropy_joints
 from graspdata.stage import Stage, StageContext, StageLine, StageStatus, StatusContext
 from graspdata.trial_params import SimParams
 
@@ -105,7 +106,12 @@ def run_evaluation(
         "penetration": settings.penetration,
     }
     summary = summarize(
-        outcomes, source.object_sets, hand.finger_names, hand.joint_limits_rad, protocol
+        outcomes,
+        source.object_sets,
+        hand.finger_names,
+        hand.joint_limits_rad,
+        protocol,
+        entropy_joints(hand),
     )
     write_report(out_dir, summary, outcomes)
     return EvaluationReport(Path(out_dir), summary, tasks, failures, time.perf_counter() - started)

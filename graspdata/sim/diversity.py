@@ -9,8 +9,10 @@ shown not to have bought its yield with sameness:
   icosahedron projected onto the sphere; a direction belongs to the face whose centre is
   nearest, which for a regular polyhedron is the face it passes through;
 - **joint entropy** (DexGraspNet's H_j): per joint, the entropy (nats) of the histogram
-  of its angles over 100 equal bins of the joint's range, then the mean over joints
-  (0: every grasp has the same θ; ln 100 = 4.6 at most).
+  of its angles over 100 equal bins of the joint's range, then the mean over the hand's
+  independent joints (``entropy_joints``: the actuated ones with a range; a follower of a
+  coupling repeats its leader's histogram and would count that joint twice). 0: every
+  grasp has the same θ; ln 100 = 4.6 at most.
 """
 
 from __future__ import annotations
@@ -42,6 +44,26 @@ def joint_entropy(theta: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> li
         p = counts[counts > 0] / counts.sum()
         entropies.append(float(-(p * np.log(p)).sum()))
     return entropies
+
+
+def entropy_joints(hand: HandSpec) -> list[int]:
+    """Indices of the joints the mean entropy is taken over: actuated, with a range.
+
+    Coupled followers are left out (their angle is their leader's times a ratio, so
+    their histogram adds no diversity of its own), and so are joints without a range.
+    """
+    lower, upper = hand.joint_limits_rad
+    actuated = set(hand.actuated_joint_names)
+    return [
+        index
+        for index, name in enumerate(hand.joint_names)
+        if name in actuated and upper[index] > lower[index]
+    ]
+
+
+def mean_entropy(entropies: Sequence[float], joints: Sequence[int]) -> float:
+    """Mean of the per-joint ``entropies`` over ``joints`` (0 when there are none)."""
+    return float(np.mean([entropies[j] for j in joints])) if joints and entropies else 0.0
 
 
 @functools.cache
@@ -79,7 +101,7 @@ def diversity(
         "n_grasps": n,
         "grasp_types": dict(sorted(Counter(grasp_types).items())),
         "approach_coverage": len(set(cells.tolist())) / APPROACH_CELLS,
-        "joint_entropy_nats_mean": float(np.mean(entropies)) if n else 0.0,
+        "joint_entropy_nats_mean": mean_entropy(entropies, entropy_joints(hand)) if n else 0.0,
     }
 
 

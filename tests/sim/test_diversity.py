@@ -15,6 +15,7 @@ from graspdata.sim.diversity import (
     approach_cells,
     diversity,
     diversity_by_object,
+    entropy_joints,
     joint_entropy,
     palm_normals,
 )
@@ -91,3 +92,22 @@ def test_figures_per_object_and_overall():
         figures["overall"]["approach_coverage"] >= figures["per_object"]["b"]["approach_coverage"]
     )
     assert 0 < figures["overall"]["joint_entropy_nats_mean"] <= math.log(100)
+
+
+@pytest.mark.parametrize(("hand_name", "independent"), [("dlr_hit_2", 15), ("shadow", 18)])
+def test_the_mean_entropy_counts_a_coupled_joint_once(hand_name, independent):
+    hand = get_hand(hand_name)
+    joints = entropy_joints(hand)
+    followers = {hand.joint_index(c.follower) for c in hand.couplings}
+    assert len(joints) == independent and not followers & set(joints)
+    coupling = hand.couplings[0]
+    leader = hand.joint_index(coupling.leader)
+    lower, upper = (np.asarray(v) for v in hand.joint_limits_rad)
+    theta = np.tile((lower + upper) / 2, (20_000, 1))
+    theta[:, leader] = np.random.default_rng(3).uniform(lower[leader], upper[leader], 20_000)
+    theta = np.stack([hand.enforce_coupling(row) for row in theta])  # the follower moves too
+    per_joint = joint_entropy(theta, lower, upper)
+    assert per_joint[hand.joint_index(coupling.follower)] > 4  # it repeats its leader's spread
+    quaternions = np.tile([1.0, 0.0, 0.0, 0.0], (len(theta), 1))
+    figures = diversity(["large_wrap"] * len(theta), quaternions, theta, hand)
+    assert figures["joint_entropy_nats_mean"] == pytest.approx(per_joint[leader] / independent)
