@@ -388,3 +388,18 @@ def test_forked_workers_use_the_arena_and_a_clean_epoch_hands_it_on(release, mon
     assert transfer._SPARE_REGIONS == []
     assert ids_of(fresh) == ids_of(ExperienceStream(release, batch_size=5))
     assert len(transfer._SPARE_REGIONS) == 2 * (fresh.prefetch_factor + 2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("context", ["spawn", "forkserver"])
+def test_workers_of_other_start_methods_name_their_slots(release, context):
+    """Without fork no arena is inherited: the workers' named slots carry the same samples."""
+    loader = StreamLoader(
+        ExperienceStream(release, batch_size=5, seed=3),
+        num_workers=2,
+        multiprocessing_context=context,
+        persistent_workers=True,
+    )
+    assert ids_of(loader) == ids_of(ExperienceStream(release, batch_size=5, seed=3))
+    assert loader._channel is not None and loader._channel.arena == [[], []]
+    assert loader._channel.received  # the workers' slots arrived by name
