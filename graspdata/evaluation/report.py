@@ -63,7 +63,8 @@ def summarize(
 ) -> dict[str, Any]:
     """Everything ``summary.json`` holds (see the module docstring).
 
-    ``entropy_joints``: the joints the mean entropy is over (default: all).
+    ``entropy_joints``: the joints the mean entropy is over (default: all;
+    ``graspdata.sim.diversity.entropy_joints`` gives a hand's independent ones).
     """
     if entropy_joints is None:
         entropy_joints = range(len(joint_limits[0]))
@@ -185,9 +186,10 @@ def render_report(summary: dict[str, Any]) -> str:
             markdown_table(["finger", "contacts (mean)", "touching (%)"], fingers),
             "",
             f"Diversity of the successful grasps: mean joint-angle entropy "
-            f"{diversity['joint_entropy_nats_mean']:.3f} nats over the hand's "
-            f"{len(diversity['mean_over_joints'])} independent joints ({diversity['bins']} "
-            f"bins per joint range, at most {math.log(diversity['bins']):.2f}).",
+            f"{diversity['joint_entropy_nats_mean']:.3f} nats over "
+            f"{len(diversity['mean_over_joints'])} of the {len(diversity['joint_entropy_nats'])} "
+            f"joints ({diversity['bins']} bins per joint "
+            f"range, at most {math.log(diversity['bins']):.2f}).",
             "",
         ]
         if m["invalid_reasons"]:

@@ -123,22 +123,25 @@ class StreamLoader(DataLoader):
             items: Iterator[Any] = super().__iter__()  # starts the workers with a stream copy
         finally:
             self.stream._batches_per_transfer, self.stream._transfer = 0, None
+        channel, feeder = self._channel, None  # this iteration's, whatever a later one sets
         pinning = self.pin_memory and torch.accelerator.is_available()
         if self.num_workers > 0 and not pinning:  # with pinning, the pin thread does this
-            self._feeder = _Feeder(items)
-            items = iter(self._feeder)
+            feeder = self._feeder = _Feeder(items)
+            items = iter(feeder)
         try:
             for item in items:
                 for batch in item if isinstance(item, PackedBatches | list) else (item,):
                     self.samples_consumed += len(batch["experience"])
                     yield batch
-            if self._channel is not None and not self.persistent_workers:
-                self._channel.recycle()  # every worker finished: its arena serves the next
-                self._channel = None
+            if channel is not None and not self.persistent_workers:
+                channel.recycle()  # every worker finished: its arena serves the next
+                if self._channel is channel:
+                    self._channel = None
         finally:
-            if self._feeder is not None:
-                self._feeder.stop()
-                self._feeder = None
+            if feeder is not None:
+                feeder.stop()
+                if self._feeder is feeder:
+                    self._feeder = None
 
     def _new_channel(self) -> TransferChannel:
         """A channel whose arena holds each worker's slots in flight, for forked workers.
@@ -164,6 +167,7 @@ class StreamLoader(DataLoader):
 
 
 _END = object()
+_REPLACED = "this StreamLoader iteration was replaced by a newer iteration of the same loader"
 
 
 class _Feeder:
@@ -223,9 +227,17 @@ class _Feeder:
             yield item
 
     def stop(self) -> None:
-        """Stop receiving (the iteration ended or was abandoned) and wait for the thread."""
+        """Stop receiving (the iteration ended or was abandoned) and wait for the thread.
+
+        An iteration still waiting on it then fails instead of waiting for ever: that is
+        an earlier iteration of a loader that a newer one replaced.
+        """
         self._stopping.set()
         self._thread.join()
+        with self._arrived:
+            self._ready.clear()
+            self._ready.append(_Failure(RuntimeError(_REPLACED)))
+            self._arrived.notify()
 
 
 class _Failure:

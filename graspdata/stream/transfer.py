@@ -34,6 +34,7 @@ import functools
 import math
 import mmap
 import multiprocessing
+import os
 import secrets
 import sys
 import threading
@@ -45,7 +46,8 @@ from typing import Any
 import numpy as np
 import torch
 
-# Byte alignment of every array in the buffer (enough for any dtype's view).
+# Byte alignment of each name's run of arrays in the buffer; within a run every array is
+# aligned to its own item size (enough for any dtype's view).
 _ALIGN = 64
 
 # One array's place in a buffer: byte offset, numpy dtype string, shape.
@@ -62,44 +64,92 @@ ARENA = "arena"
 _SPARE_REGIONS: list[mmap.mmap] = []
 _SPARE_BYTES = 256 << 20
 
-
 # Buffers that transfers are copied out into, reused once no batch refers to them: a new
-# 8 MiB buffer costs ~4.5 ms of page faults here, a reused one ~0.6 ms for the copy.
+# 8 MiB buffer costs ~4.5 ms of page faults here, a reused one ~0.6 ms for the copy. At
+# most ``_COPY_BUFFERS_KEPT`` of them and ``_COPY_BYTES_KEPT`` in all.
 _COPY_BUFFERS: list[torch.Tensor] = []
 _COPY_BUFFERS_KEPT = 8
+_COPY_BYTES_KEPT = 256 << 20
 _COPY_LOCK = threading.Lock()
 _storage_use_count = getattr(torch._C, "_storage_Use_Count", None)
+
+
+def release_cached_memory() -> None:
+    """Drop the copy buffers and spare transfer regions this process keeps for reuse.
+
+    Loaders keep up to 256 MiB of each between iterations; a trainer that is done with
+    its loaders can give that memory back (what batches still refer to stays valid).
+    """
+    with _COPY_LOCK:
+        _COPY_BUFFERS.clear()
+    _SPARE_REGIONS.clear()
+
+
+def _forget_after_fork() -> None:
+    """In a forked child: its parent's spare regions are shared pages, not its own."""
+    global _COPY_LOCK
+    _COPY_LOCK = threading.Lock()  # the parent may have held it while forking
+    _COPY_BUFFERS.clear()
+    _SPARE_REGIONS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_after_fork)
 
 
 def _copy_buffer(nbytes: int) -> torch.Tensor:
     """``nbytes`` of this process's memory for a copy, in a kept buffer no batch uses.
 
-    A batch's tensors share the buffer's storage and its string arrays refer to the
-    buffer tensor, so a kept buffer is free when neither count exceeds this list's
-    own. Without torch's storage count (a private function) nothing is reused.
+    Without torch's storage count (a private function) nothing is kept or reused.
     """
     with _COPY_LOCK:
+        _COPY_BUFFERS[:] = [b for b in _COPY_BUFFERS if not b.untyped_storage().is_shared()]
         free = [i for i in range(len(_COPY_BUFFERS)) if _unreferenced(i)]
         fitting = [i for i in free if _COPY_BUFFERS[i].numel() >= nbytes]
         if fitting:
             return _COPY_BUFFERS[fitting[0]][:nbytes]
         buffer = torch.empty(nbytes + nbytes // 4, dtype=torch.uint8)  # room to vary
-        if _storage_use_count is not None:  # else none could be known free: keep none
-            if len(_COPY_BUFFERS) < _COPY_BUFFERS_KEPT:
-                _COPY_BUFFERS.append(buffer)
-            elif free:  # too small: the smallest free one makes room
-                _COPY_BUFFERS[min(free, key=lambda i: _COPY_BUFFERS[i].numel())] = buffer
+        if free and len(_COPY_BUFFERS) >= _COPY_BUFFERS_KEPT:  # a free one too small
+            del _COPY_BUFFERS[min(free, key=lambda i: _COPY_BUFFERS[i].numel())]
+        kept = sum(b.numel() for b in _COPY_BUFFERS)
+        if (
+            _storage_use_count is not None
+            and len(_COPY_BUFFERS) < _COPY_BUFFERS_KEPT
+            and kept + buffer.numel() <= _COPY_BYTES_KEPT
+        ):
+            _COPY_BUFFERS.append(buffer)
         return buffer[:nbytes]
 
 
+def _references(buffers: list[torch.Tensor], index: int) -> tuple[int, int, int]:
+    """(storage use count, references to the storage object, to the tensor) of a buffer.
+
+    A batch's tensors share the buffer's storage; its string arrays refer to a slice of
+    it; a caller may hold the storage object itself (``untyped_storage()`` returns the
+    same object while one is alive). Read through the list, so that the caller's frames
+    add nothing to the counts.
+    """
+    assert _storage_use_count is not None
+    storage = buffers[index].untyped_storage()
+    counts = _storage_use_count(storage._cdata), sys.getrefcount(storage)
+    return (*counts, sys.getrefcount(buffers[index]))
+
+
 def _unreferenced(index: int) -> bool:
-    """Whether kept copy buffer ``index`` is referred to by the list alone."""
+    """Whether only the kept list refers to copy buffer ``index``."""
     if _storage_use_count is None:
         return False
-    storage = _COPY_BUFFERS[index].untyped_storage()
-    # The list's tensor holds the storage once, ``storage`` once; the list and the
-    # argument hold the tensor.
-    return _storage_use_count(storage._cdata) == 2 and sys.getrefcount(_COPY_BUFFERS[index]) == 2
+    return _references(_COPY_BUFFERS, index) == _UNREFERENCED
+
+
+def _unreferenced_counts() -> tuple[int, int, int]:
+    """``_references`` of a buffer that only a list holds, measured on this interpreter."""
+    if _storage_use_count is None:
+        return (-1, -1, -1)
+    return _references([torch.empty(1, dtype=torch.uint8)], 0)
+
+
+_UNREFERENCED = _unreferenced_counts()
 
 
 @functools.cache
@@ -108,10 +158,14 @@ def _torch_dtype(dtype: np.dtype) -> torch.dtype:
 
 
 def _shared_region(nbytes: int) -> mmap.mmap:
-    """A spare region of at least ``nbytes``, else a new anonymous shared mapping."""
+    """A spare region of at least ``nbytes``, else a new anonymous shared mapping.
+
+    Spares too small for this channel are dropped: they are of an earlier loader's size.
+    """
     for index, region in enumerate(_SPARE_REGIONS):
         if len(region) >= nbytes:
             return _SPARE_REGIONS.pop(index)
+    _SPARE_REGIONS.clear()
     return mmap.mmap(-1, nbytes, flags=mmap.MAP_SHARED)  # inherited by forked children
 
 
@@ -135,6 +189,8 @@ def plan(batches: Sequence[Mapping[str, Any]]) -> tuple[list[Layout], int]:
         for batch, layout in zip(batches, layouts, strict=True):
             if name in batch:
                 value = batch[name]
+                itemsize = max(1, value.dtype.itemsize)  # a run of one dtype adds no padding
+                offset = -(-offset // itemsize) * itemsize
                 layout[name] = (offset, value.dtype.str, tuple(value.shape))
                 offset += value.nbytes
     return layouts, offset
@@ -190,7 +246,7 @@ def _run(places: Sequence[ArraySlot | None]) -> tuple[int, np.dtype, list[int], 
         return None
     row_shape, rows, expected = first_shape[1:], [], first_offset
     for offset, other_dtype, shape in places:  # type: ignore[misc]
-        if other_dtype != dtype_str or shape[1:] != row_shape or offset != expected:
+        if other_dtype != dtype_str or not shape or shape[1:] != row_shape or offset != expected:
             return None
         rows.append(shape[0])
         expected += math.prod(shape) * dtype.itemsize

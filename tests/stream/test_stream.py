@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pyarrow.compute as pc
 import pytest
@@ -403,3 +405,32 @@ def test_workers_of_other_start_methods_name_their_slots(release, context):
     assert ids_of(loader) == ids_of(ExperienceStream(release, batch_size=5, seed=3))
     assert loader._channel is not None and loader._channel.arena == [[], []]
     assert loader._channel.received  # the workers' slots arrived by name
+
+
+def test_a_newer_iteration_replaces_an_unfinished_one_and_keeps_its_channel(release, monkeypatch):
+    monkeypatch.setattr(transfer, "_SPARE_REGIONS", [])
+    loader = StreamLoader(
+        ExperienceStream(release, batch_size=5), num_workers=2, batches_per_transfer=1
+    )
+    want = ids_of(ExperienceStream(release, batch_size=5))
+    first = iter(loader)
+    head = [next(first) for _ in range(3)]
+    second = iter(loader)
+    second_head = [next(second)]
+    later = loader._channel
+    with pytest.raises(RuntimeError, match="replaced by a newer iteration"):
+        list(first)  # as a DataLoader with persistent workers, the newer one takes over
+    assert head and loader._channel is later and all(later.arena)
+    assert ids_of(second_head + list(second)) == want
+
+
+def test_a_forked_child_does_not_share_the_parents_spare_regions(release, monkeypatch):
+    monkeypatch.setattr(transfer, "_SPARE_REGIONS", [])
+    list(StreamLoader(ExperienceStream(release, batch_size=5), num_workers=2))
+    assert transfer._SPARE_REGIONS
+    pid = os.fork()
+    if pid == 0:  # the child: another trainer process started by fork
+        os._exit(0 if not transfer._SPARE_REGIONS and not transfer._COPY_BUFFERS else 1)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    assert transfer._SPARE_REGIONS  # the parent keeps its own

@@ -215,8 +215,12 @@ def test_the_feeder_keeps_two_ready_stops_while_full_and_hands_on_an_error():
     feeder = _Feeder(items())
     iterator = iter(feeder)
     assert next(iterator) == 0
-    time.sleep(0.05)
-    assert len(produced) == 1 + _Feeder.READY_TRANSFERS + 1  # taken, ready, and one waiting
+    waiting = 1 + _Feeder.READY_TRANSFERS + 1  # taken, ready, and one waiting to be put
+    deadline = time.perf_counter() + 10
+    while len(produced) < waiting and time.perf_counter() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.05)  # would it read on? (it must not while two are ready)
+    assert len(produced) == waiting
     started = time.perf_counter()
     feeder.stop()
     assert time.perf_counter() - started < 1 and not feeder._thread.is_alive()
@@ -230,3 +234,32 @@ def test_the_feeder_keeps_two_ready_stops_while_full_and_hands_on_an_error():
     with pytest.raises(OSError, match="worker read failed"):
         next(iterator)
     assert list(_Feeder(iter(range(5)))) == [0, 1, 2, 3, 4]
+
+
+def test_a_batch_moved_to_shared_memory_keeps_its_buffer_from_reuse(monkeypatch):
+    """A tensor sent to another process shares the whole copy buffer: never reuse it."""
+    if transfer._storage_use_count is None:
+        pytest.skip("this torch has no storage use count: copy buffers are never reused")
+    monkeypatch.setattr(transfer, "_COPY_BUFFERS", [])
+    channel = TransferChannel(num_workers=1, arena_slots=2, arena_bytes=1 << 20)
+    sent = list(_send(channel.pack(0, _batches(2, seed=1))))[0]["joint_angles"]
+    sent.share_memory_()  # what pickling it for another process does
+    address, values = sent.untyped_storage().data_ptr(), sent.clone()
+    del sent
+    later = list(_send(channel.pack(0, _batches(2, seed=2))))
+    assert later[0]["joint_angles"].untyped_storage().data_ptr() != address
+    assert not any(b.untyped_storage().is_shared() for b in transfer._COPY_BUFFERS)
+    del later, values
+
+
+def test_mixed_dtypes_and_ranks_under_one_name_round_trip():
+    batches = [
+        {"value": np.arange(3, dtype=np.int8), "scalar": np.array(5, np.int64)},
+        {"value": np.arange(3, dtype=np.float32), "scalar": np.arange(2, dtype=np.int64)},
+        {"value": np.zeros((0, 2), np.float64), "scalar": np.array(7, np.int64)},
+    ]
+    layouts, nbytes = plan(batches)
+    buffer = torch.zeros(nbytes, dtype=torch.uint8)
+    fill(buffer, batches, layouts)
+    for got, want in zip(batch_views(buffer, layouts), batches, strict=True):
+        _assert_same(got, want)
