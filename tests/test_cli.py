@@ -132,3 +132,15 @@ def test_scales_of_a_folder_reach_the_objects(tmp_path):
     scales.write_text("name,scale\nmugg,0.05\n")
     typo = _invoke(*args, "--scales", str(scales))
     assert typo.exit_code == 2 and "1 name(s) match no mesh: mugg" in typo.output
+
+
+def test_the_sample_help_names_every_registered_hand():
+    """The help is written out (listing them would import MuJoCo): it must not drift."""
+    import inspect
+
+    from graspdata.cli import grasps
+    from graspdata.hands import DEFAULT_HAND, available_hands
+
+    option = inspect.signature(grasps.sample).parameters["hand"].default
+    assert option.default == DEFAULT_HAND
+    assert option.help == f"Hand model (graspdata.hands: {', '.join(available_hands())})."
