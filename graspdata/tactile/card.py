@@ -9,7 +9,6 @@ with the grasp card's helpers. No date, so the card hashes the same for the same
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +17,7 @@ import pyarrow as pa
 
 from graspdata.release.datacard import markdown_table, save_png, yaml_front_matter
 from graspdata.tactile import layout
+from graspdata.tactile.manifest_model import TactileManifest
 
 PLOT_FILES = {
     "conditions": f"{layout.PLOTS_DIR}/success_by_condition.png",
@@ -25,12 +25,12 @@ PLOT_FILES = {
 }
 
 
-def _front_matter(m: Mapping[str, Any], license_id: str) -> str:
+def _front_matter(m: TactileManifest, license_id: str) -> str:
     return yaml_front_matter(
-        f"{m['name']} {m['version']}: visual-tactile grasp trials of the {m['hand']['name']}",
+        f"{m.name} {m.version}: visual-tactile grasp trials of the {m.hand.name}",
         license_id,
         ("grasping", "tactile", "grasp-stability", "mujoco", "multimodal"),
-        m["counts"]["trials"],
+        m.counts.trials,
         [("trials", layout.TRIALS_TABLE)],
     )
 
@@ -46,10 +46,10 @@ def _rates(
     return out
 
 
-def _statistics(m: Mapping[str, Any], rows: list[dict[str, Any]], prefix: str) -> str:
-    conditions = m["conditions"]
-    levels = list(conditions["weight_levels"])
-    forces = list(conditions["force_levels_ma"])
+def _statistics(m: TactileManifest, rows: list[dict[str, Any]], prefix: str) -> str:
+    conditions = m.conditions
+    levels = list(conditions.weight_levels)
+    forces = list(conditions.force_levels_ma)
     grid = []
     for level in levels:
         cells = []
@@ -59,11 +59,11 @@ def _statistics(m: Mapping[str, Any], rows: list[dict[str, Any]], prefix: str) -
         grid.append((level, *cells))
     reasons = Counter(r["failure_reason"] for r in rows if not r["success"])
     slipped = [r for r in rows if r["slip_onset_s"] is not None]
-    lift_start = layout.phase_bounds_s(dict(m))["lift"][0]
+    lift_start = m.phase_bounds_s()["lift"][0]
     dropped = [r for r in rows if r["drop_s"] is not None]
     lags = [r["drop_s"] - r["slip_onset_s"] for r in dropped if r["slip_onset_s"] is not None]
     first = sum(lag > 0 for lag in lags)
-    counts = m["counts"]
+    counts = m.counts
     return "\n".join(
         [
             "## Statistics",
@@ -73,12 +73,12 @@ def _statistics(m: Mapping[str, Any], rows: list[dict[str, Any]], prefix: str) -
                 [
                     (
                         s,
-                        counts["trials_per_split"][s],
+                        getattr(counts.trials_per_split, s),
                         sum(r["success"] for r in rows if r["split"] == s),
                     )
                     for s in layout.SPLITS
                 ]
-                + [("all", counts["trials"], counts["success"])],
+                + [("all", counts.trials, counts.success)],
             ),
             "",
             "### Success rate by weight level and force level",
@@ -89,12 +89,12 @@ def _statistics(m: Mapping[str, Any], rows: list[dict[str, Any]], prefix: str) -
             "",
             markdown_table(
                 ["direction", "trials", "successes", "rate"],
-                _rates(rows, "direction", list(conditions["directions"])),
+                _rates(rows, "direction", list(conditions.directions)),
             ),
             "",
             markdown_table(
                 ["object", "trials", "successes", "rate"],
-                _rates(rows, "object_id", list(m["objects"])),
+                _rates(rows, "object_id", list(m.objects)),
             ),
             "",
             f"![success by condition]({prefix}{PLOT_FILES['conditions']})",
@@ -106,7 +106,7 @@ def _statistics(m: Mapping[str, Any], rows: list[dict[str, Any]], prefix: str) -
             f"{len(slipped)} trials slipped (the lift starts at {lift_start:g} s). In {first} "
             f"of {len(dropped)} dropped trials the slip onset came before the drop, by "
             f"{np.median(lags) if lags else 0:.2f} s at the median. Numerically unstable trials "
-            f"left out: {counts['unstable_dropped']}.",
+            f"left out: {counts.unstable_dropped}.",
             "",
             f"![slip onset]({prefix}{PLOT_FILES['slip']})",
             "",
@@ -114,10 +114,10 @@ def _statistics(m: Mapping[str, Any], rows: list[dict[str, Any]], prefix: str) -
     )
 
 
-def _structure(m: Mapping[str, Any]) -> str:
-    sensors = m["sensors"]
-    n_taxels = len(sensors["taxels"]["names"])
-    width, height = sensors["image_size_px"]
+def _structure(m: TactileManifest) -> str:
+    sensors = m.sensors
+    n_taxels = len(sensors.taxels.names)
+    width, height = sensors.image_size_px
     rows = [
         (
             f"`{layout.MANIFEST}`",
@@ -131,22 +131,22 @@ def _structure(m: Mapping[str, Any]) -> str:
         (f"`{layout.MESHES_DIR}/<object_id>/`", "mesh.obj, hull_*.stl, object.xml (MuJoCo)"),
         (
             f"`{layout.HAND_DIR}/`",
-            f"the hand model and its sensorised MJCF (`{m['hand']['tactile_mjcf']}`)",
+            f"the hand model and its sensorised MJCF (`{m.hand.tactile_mjcf}`)",
         ),
         (f"`{layout.PARAMS_FILE}`", "trial protocol and physics settings (hashed in the manifest)"),
         (f"`{layout.DATA_CARD}`, `{layout.PLOTS_DIR}/`", "this card and its plots"),
     ]
     arrays = [
         ("tactile", f"(trials, T, {n_taxels}) float32, N per taxel"),
-        ("joints", f"(trials, T, {len(sensors['joint_names'])}) float32, rad"),
-        ("actuator_force", f"(trials, T, {len(sensors['actuator_names'])}) float32, N·m"),
+        ("joints", f"(trials, T, {len(sensors.joint_names)}) float32, rad"),
+        ("actuator_force", f"(trials, T, {len(sensors.actuator_names)}) float32, N·m"),
         ("slip_m, object_rise_m", "(trials, T) float32, m"),
         (
             "images",
-            f"(trials, {len(sensors['views'])} views, 2 phases, {height}, {width}, 3) uint8",
+            f"(trials, {len(sensors.views)} views, 2 phases, {height}, {width}, 3) uint8",
         ),
         ("depth", f"(trials, views, phases, {height}, {width}) uint16, mm (0 = no return)"),
-        ("time_s", f"(T,) float64, s; {sensors['sample_rate_hz']:g} Hz"),
+        ("time_s", f"(T,) float64, s; {sensors.sample_rate_hz:g} Hz"),
     ]
     return "\n".join(
         [
@@ -156,7 +156,7 @@ def _structure(m: Mapping[str, Any]) -> str:
             "",
             markdown_table(["trials.zarr array", "shape, unit"], arrays),
             "",
-            f"Views: {', '.join(sensors['views'])}; phases: before the grasp (I_b) and at the end "
+            f"Views: {', '.join(sensors.views)}; phases: before the grasp (I_b) and at the end "
             "of the lift (I_d). Taxel names, bodies and positions are in `manifest.json` "
             "`sensors.taxels`; joints follow `sensors.joint_names`.",
             "",
@@ -172,13 +172,13 @@ def _structure(m: Mapping[str, Any]) -> str:
     )
 
 
-def _datasheet(m: Mapping[str, Any], license_id: str) -> str:
-    c, counts = m["conditions"], m["counts"]
-    test = m["split"]["test_fraction"]
-    fill = c["fill"]
+def _datasheet(m: TactileManifest, license_id: str) -> str:
+    c, counts = m.conditions, m.counts
+    test = m.split.test_fraction
+    fill = c.fill
     empty = (
-        f"{fill['empty_mass_kg']:g} kg"
-        if fill["empty_mass_kg"] is not None
+        f"{fill.empty_mass_kg:g} kg"
+        if fill.empty_mass_kg is not None
         else "the object table's mass"
     )
     return "\n".join(
@@ -189,42 +189,41 @@ def _datasheet(m: Mapping[str, Any], license_id: str) -> str:
             "(seed 002, visual-tactile fusion): images before and during the grasp, tactile "
             "sequences for a sequence model, the object's weight, and a success label with the "
             "slip onset time.",
-            f"- **Creators and funding.** Generated by graspdata {m['software']['graspdata']} "
-            f"(pipeline `{m['pipeline_config']['pipeline']['name']}`, config sha256 "
-            f"`{m['pipeline_config_sha256'][:16]}…`). Authorship and funding are not recorded by "
+            f"- **Creators and funding.** Generated by graspdata {m.software.graspdata} "
+            f"(pipeline `{m.pipeline_config['pipeline']['name']}`, config sha256 "
+            f"`{m.pipeline_config_sha256[:16]}…`). Authorship and funding are not recorded by "
             "the pipeline.",
             "",
             "## Composition",
             "",
-            f"- **Instances.** {counts['trials']} simulated grasp trials of the "
-            f"{m['hand']['name']} hand on {counts['objects']} objects: weight levels "
-            f"{', '.join(c['weight_levels'])}, "
-            f"force levels {', '.join(str(f) for f in c['force_levels_ma'])} mA, directions "
-            f"{', '.join(c['directions'])}, {c['trials_per_condition']} trials each.",
+            f"- **Instances.** {counts.trials} simulated grasp trials of the "
+            f"{m.hand.name} hand on {counts.objects} objects: weight levels "
+            f"{', '.join(c.weight_levels)}, "
+            f"force levels {', '.join(str(f) for f in c.force_levels_ma)} mA, directions "
+            f"{', '.join(c.directions)}, {c.trials_per_condition} trials each.",
             "- **Labels.** `success`, `failure_reason`, `slip_onset_s`, `drop_s` (all from the "
             "object's motion relative to the hand, see Collection process).",
             f"- **Splits.** train/test {1 - test:g}:{test:g} per object, stratified by success, "
-            f"seed {m['split']['seed']}.",
+            f"seed {m.split.seed}.",
             "- **Missing values.** `slip_onset_s` is null when the object never slipped, "
             "`drop_s` and `failure_reason` for successes.",
             "- **Confidential or personal data.** None: objects are meshes, trials are simulated.",
             "",
             "## Collection process",
             "",
-            f"- MuJoCo {m['software']['mujoco']}; protocol and physics in `{layout.PARAMS_FILE}` "
-            f"(protocol sha256 `{m['protocol']['protocol_sha256'][:16]}…`). Phases: "
+            f"- MuJoCo {m.software.mujoco}; protocol and physics in `{layout.PARAMS_FILE}` "
+            f"(protocol sha256 `{m.protocol.protocol_sha256[:16]}…`). Phases: "
             + ", ".join(
-                f"{name} {end - start:g} s"
-                for name, (start, end) in layout.phase_bounds_s(dict(m)).items()
+                f"{name} {end - start:g} s" for name, (start, end) in m.phase_bounds_s().items()
             )
             + ".",
             "- The object is put on the table, the hand approaches at half height with a seeded "
             "±5 mm position error, closes under position control with the force level's torque "
             "limits, waits 1 s, lifts at 20 mm/s and holds. Weight levels add a fill of "
-            f"{fill['density_kg_m3']:g} kg/m³ filling up to {fill['volume_fraction']:g} of the "
+            f"{fill.density_kg_m3:g} kg/m³ filling up to {fill.volume_fraction:g} of the "
             f"object's volume, as a bottom slab (lower centre of mass); empty mass: {empty}.",
-            f"- Sensors at {m['sensors']['sample_rate_hz']:g} Hz: "
-            f"{len(m['sensors']['taxels']['names'])} taxels (MuJoCo touch sensors on the finger "
+            f"- Sensors at {m.sensors.sample_rate_hz:g} Hz: "
+            f"{len(m.sensors.taxels.names)} taxels (MuJoCo touch sensors on the finger "
             "pads and the palm), joint angles, actuator forces; RGB-D images from two cameras.",
             "",
             "## Preprocessing, cleaning and labelling",
@@ -232,7 +231,7 @@ def _datasheet(m: Mapping[str, Any], license_id: str) -> str:
             "- Slip onset: first time after the lift starts that the object moved relative to the "
             "hand beyond the slip threshold; drop: beyond the drop threshold, which fails the "
             f"trial. Thresholds in `{layout.PARAMS_FILE}`.",
-            f"- Numerically unstable trials are left out ({counts['unstable_dropped']}).",
+            f"- Numerically unstable trials are left out ({counts.unstable_dropped}).",
             "",
             "## Uses",
             "",
@@ -249,24 +248,27 @@ def _datasheet(m: Mapping[str, Any], license_id: str) -> str:
             "",
             "## Maintenance",
             "",
-            f"- Versioned; version {m['version']} is immutable. Release layout format "
-            f"{m['format_version']} ({layout.KIND}).",
+            f"- Versioned; version {m.version} is immutable. Release layout format "
+            f"{m.format_version} ({layout.KIND}).",
             "",
         ]
     )
 
 
 def render_card(
-    manifest: Mapping[str, Any], table: pa.Table, license_id: str, plot_prefix: str = ""
+    manifest: TactileManifest, table: pa.Table, license_id: str, plot_prefix: str = ""
 ) -> str:
-    """The card's Markdown; ``plot_prefix`` is prepended to the plot links."""
+    """The card's Markdown; ``plot_prefix`` is prepended to the plot links.
+
+    ``manifest`` may have no ``files`` yet: the card is written before they are hashed.
+    """
     rows = table.to_pylist()
-    counts = manifest["counts"]
+    counts = manifest.counts
     summary = [
-        f"# {manifest['name']} {manifest['version']}",
+        f"# {manifest.name} {manifest.version}",
         "",
-        f"{counts['trials']} visual-tactile grasp trials of the {manifest['hand']['name']} hand "
-        f"on {counts['objects']} objects ({counts['success']} successful, {counts['failure']} "
+        f"{counts.trials} visual-tactile grasp trials of the {manifest.hand.name} hand "
+        f"on {counts.objects} objects ({counts.success} successful, {counts.failure} "
         f"failed), simulated in MuJoCo after seed 002's protocol.",
         "",
     ]

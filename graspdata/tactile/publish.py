@@ -47,6 +47,7 @@ from graspdata.schemas import arrow_schema
 from graspdata.tactile import layout
 from graspdata.tactile.card import render_card, write_plots
 from graspdata.tactile.conditions import FillModel
+from graspdata.tactile.manifest_model import TactileManifest
 from graspdata.tactile.protocol import TactileProtocol
 from graspdata.tactile.stage import ARRAY_NAMES, TactileJob, read_shard_arrays, read_shard_table
 from graspdata.tactile.taxels import add_taxels, taxel_layout
@@ -294,8 +295,9 @@ def _build(
     )
     core = _manifest_core(settings, table, mjcf, tactile_mjcf, unstable)
     write_plots(root, table)
+    typed = TactileManifest.model_validate(json.loads(json.dumps({**core, "files": {}})))
     return BuiltRelease(
-        core, lambda prefix: render_card(core, table, settings.license, plot_prefix=prefix)
+        core, lambda prefix: render_card(typed, table, settings.license, plot_prefix=prefix)
     )
 
 
