@@ -21,6 +21,10 @@ message costs the worker 2–5 ms (``docs/benchmarks.md#streaming``). So:
   workers then find their pages already there. A fresh worker used to spend about
   50 ms of each epoch creating and first-touching a dozen named segments
   (``docs/benchmarks.md#streaming``);
+- the trainer's process copies a transfer into a buffer it keeps and reuses once no
+  batch refers to it (``_copy_buffer``), and makes the batches' tensors as torch views
+  of that copy, one ``split`` per array name (``plan`` puts each name's arrays one after
+  another);
 - a new epoch of a worker frees all its slots: the DataLoader drops what was still
   in flight from an abandoned epoch without reading it.
 

@@ -7,8 +7,6 @@ Shared names (manifest, meshes, hand, card, plots) come from the grasp release l
 
 from __future__ import annotations
 
-from typing import Any
-
 from graspdata.release.layout import (
     DATA_CARD,
     HAND_DIR,
@@ -48,13 +46,6 @@ ZARR_ARRAYS: dict[str, tuple[str, tuple[str, ...], str]] = {
 TIME_ARRAY = "time_s"
 
 
-def phase_bounds_s(manifest: dict[str, Any]) -> dict[str, tuple[float, float]]:
-    """``{phase: (start s, end s)}`` of a release's recorded phases, in order."""
-    return {
-        p["name"]: (float(p["start_s"]), float(p["end_s"])) for p in manifest["protocol"]["phases"]
-    }
-
-
 __all__ = [
     "DATA_CARD",
     "FORMAT_VERSION",
@@ -71,7 +62,6 @@ __all__ = [
     "PLOTS_DIR",
     "SPLITS",
     "TIME_ARRAY",
-    "phase_bounds_s",
     "TRIALS_SCHEMA",
     "TRIALS_TABLE",
     "TRIALS_ZARR",

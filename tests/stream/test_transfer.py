@@ -244,12 +244,11 @@ def test_a_batch_moved_to_shared_memory_keeps_its_buffer_from_reuse(monkeypatch)
     channel = TransferChannel(num_workers=1, arena_slots=2, arena_bytes=1 << 20)
     sent = list(_send(channel.pack(0, _batches(2, seed=1))))[0]["joint_angles"]
     sent.share_memory_()  # what pickling it for another process does
-    address, values = sent.untyped_storage().data_ptr(), sent.clone()
+    address = sent.untyped_storage().data_ptr()
     del sent
     later = list(_send(channel.pack(0, _batches(2, seed=2))))
     assert later[0]["joint_angles"].untyped_storage().data_ptr() != address
     assert not any(b.untyped_storage().is_shared() for b in transfer._COPY_BUFFERS)
-    del later, values
 
 
 def test_mixed_dtypes_and_ranks_under_one_name_round_trip():
