@@ -39,6 +39,7 @@ class ObjectSource:
     hand_name: str
     params: SimParams
     identity: str  # what the cache keys hash: the release content or the object keys
+    label: str  # what reports name: "release NAME VERSION" or "workdir FOLDER" (no path)
 
     def hand(self) -> HandSpec:
         return load_hand_spec(self.hand_dir) if self.hand_dir else get_hand(self.hand_name)
@@ -72,6 +73,7 @@ def _release_source(path: Path) -> ObjectSource:
         hand_name=release.manifest.hand.name,
         params=read_sim_params(release.trial_params_path.parent),
         identity=release.content_sha256,
+        label=f"release {release.manifest.name} {release.manifest.version}",
     )
 
 
@@ -93,4 +95,5 @@ def _workdir_source(path: Path) -> ObjectSource:
         hand_name=hand_name,
         params=read_sim_params(trials_dir(path)),
         identity=sha256_json({r["object_id"]: r.get("cache_key") for r in accepted}),
+        label=f"workdir {path.name}",
     )

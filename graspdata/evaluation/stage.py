@@ -95,7 +95,7 @@ def run_evaluation(
     outcomes = merge_outcomes(plan, out_dir)
     hand = source.hand()
     protocol = {
-        "source": str(source.root),
+        "source": source.label,  # not its path: the summary is the same wherever it ran
         "source_kind": source.kind,
         "source_identity": source.identity,
         "hand": hand.name,

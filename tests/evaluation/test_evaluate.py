@@ -198,6 +198,13 @@ def test_a_workdir_is_a_source_too(judged_run, successes, tmp_path):
     from_release = graspdata.evaluate(predictions, release, tmp_path / "a")
     from_workdir = graspdata.evaluate(predictions, workdir, tmp_path / "b")
     assert from_workdir.summary["protocol"]["source_kind"] == "workdir"
+    manifest = open_release(release).manifest
+    assert from_release.summary["protocol"]["source"] == (
+        f"release {manifest.name} {manifest.version}"
+    )
+    assert from_workdir.summary["protocol"]["source"] == f"workdir {workdir.name}"
+    for report in (from_release, from_workdir):  # the same summary wherever it ran
+        assert str(tmp_path) not in (report.out_dir / "summary.json").read_text()
     assert (
         from_workdir.summary["protocol"]["params_sha256"]
         == (from_release.summary["protocol"]["params_sha256"])
