@@ -32,6 +32,7 @@ import pyarrow.parquet as pq
 from graspdata import __version__
 from graspdata.atomic import atomic_dir, sha256_file, write_json_atomic
 from graspdata.cornell.reader import CornellSource, ObjectLabel
+from graspdata.schemas import arrow_schema
 
 BENCHMARK_NAMES = ("shape", "width5", "width10", "object")
 SHAPES = ("rectangular", "rim", "long", "round", "handle")
@@ -45,16 +46,8 @@ MANIFEST = "manifest.json"
 MANIFEST_KIND = "cornell-benchmark"
 MANIFEST_FORMAT_VERSION = "1.0.0"
 
-TASK_TABLE_SCHEMA = pa.schema(
-    [
-        pa.field("image_id", pa.int32(), nullable=False),
-        pa.field("object_id", pa.int32()),
-        pa.field("category", pa.string()),
-        pa.field("task", pa.string(), nullable=False),
-        pa.field("task_index", pa.int16(), nullable=False),
-        pa.field("split", pa.string(), nullable=False),
-    ]
-)
+# The task table's columns, from its published contract (schemas/cornell-tasks.schema.json).
+TASK_TABLE_SCHEMA = arrow_schema("cornell-tasks")
 
 
 class BenchmarkError(ValueError):

@@ -118,7 +118,13 @@ class Coupling(_Model):
 class Hand(_Model):
     name: NonEmpty
     version: NonEmpty
-    model_sha256: Annotated[Sha256, Field(description="HandSpec.model_sha256 of the model used.")]
+    model_sha256: Annotated[
+        Sha256,
+        Field(
+            description="sha256 of the hand folder's hand.json bytes followed by its MJCF bytes "
+            "(HandSpec.model_sha256): names the hand model, beside the per-file hashes."
+        ),
+    ]
     joint_names: Annotated[
         list[NonEmpty], Field(min_length=1, description="θ order of every joint-angle column.")
     ]

@@ -38,7 +38,13 @@ class TactileHand(_Model):
 
     name: NonEmpty
     version: NonEmpty
-    model_sha256: Annotated[Sha256, Field(description="HandSpec.model_sha256 of the model used.")]
+    model_sha256: Annotated[
+        Sha256,
+        Field(
+            description="sha256 of the hand folder's hand.json bytes followed by its MJCF bytes "
+            "(HandSpec.model_sha256): names the hand model, beside the per-file hashes."
+        ),
+    ]
     mjcf: Annotated[ReleasePath, Field(description="The hand model as shipped (hand/...).")]
     tactile_mjcf: Annotated[
         ReleasePath,

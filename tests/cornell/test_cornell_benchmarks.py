@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import jsonschema
 import pyarrow.parquet as pq
 import pytest
 
@@ -22,6 +23,7 @@ from graspdata.cornell.benchmarks import (
     write_benchmark,
 )
 from graspdata.cornell.reader import MissingLabelsError, open_cornell
+from graspdata.schemas import load_schema
 from tests.cornell.tree import OBJECT_TASKS, SHAPE_TASKS, WIDTH5_TASKS, WIDTH10_TASKS
 
 
@@ -189,6 +191,8 @@ def test_written_benchmark_table_and_manifest(source, tmp_path):
         "split": rows[0]["split"],
     }
     assert {r["image_id"] for r in rows if r["task_index"] == 0} == {196, 198}
+    for row in rows:  # the published row contract, not only the Arrow types
+        jsonschema.validate(row, load_schema("cornell-tasks"))
     manifest = json.loads((target / "manifest.json").read_text())
     assert manifest["task_order"] == [f"object-{o}" for o, _ in OBJECT_TASKS]
     assert manifest["seed"] == 5 and manifest["train_fraction"] == 0.75
