@@ -2,7 +2,8 @@
 
 It sits above every stage and owns what they share: the workdir lock, the run log,
 the executor (stages receive one, they never make their own), the spinner of stages
-without a bar of their own, failure records and the end-of-run summary. Which stages
+without a bar of their own, failure records and the end-of-run summary. A stage that
+reads the output of a stage with failed tasks is not run (``PipelineSummary.skipped``). Which stages
 exist and what each does come from the registry (``graspdata.stages``); this module
 names none of them.
 """
@@ -29,6 +30,7 @@ from graspdata.runs.log import ObservedExecutor, RunLog
 from graspdata.runs.signals import signal_of
 from graspdata.runs.summary import PipelineSummary, stage_line
 from graspdata.stage import StageContext, get_stage
+from graspdata.stages import STAGE_READS
 from graspdata.workdir import RESOLVED_CONFIG
 
 __all__ = ["PipelineSummary", "releases_folder", "run_pipeline"]
@@ -93,6 +95,12 @@ def run_pipeline(
         )
         with make_executor(executor_kind, workers, address) as executor:
             for name in selected:
+                waits_for = _failed_input(name, summary)
+                if waits_for is not None:  # its input is incomplete: publish nothing from it
+                    summary.skipped[name] = waits_for
+                    runlog.event("stage_skipped", stage=name, reads=waits_for)
+                    log.warning("%s not run: it reads %s, which had failed tasks", name, waits_for)
+                    continue
                 stage = get_stage(name)
                 context = StageContext(
                     workdir=workdir,
@@ -118,11 +126,26 @@ def run_pipeline(
                     runlog.event("interrupted", stage=name, signal=signame)
                     raise
                 summary.stage_seconds[name] = time.perf_counter() - start
-                runlog.event("stage_end", stage=name, **stage_line(name, summary).log_fields())
+                line = stage_line(name, summary)
+                runlog.event("stage_end", stage=name, **line.log_fields())
+                if line.failed:
+                    summary.failed[name] = line.failed
         runlog.event("run_end", seconds=round(sum(summary.stage_seconds.values()), 3))
     for name, seconds in summary.stage_seconds.items():
         log.info("stage %s took %.1f s", name, seconds)
     return summary
+
+
+def _failed_input(stage: str, summary: PipelineSummary) -> str | None:
+    """A stage ``stage`` reads that had failed tasks or was held back itself, or None.
+
+    A stage that read incomplete input would carry the gap on: a release would publish
+    without the objects whose trials failed, for good (releases are immutable).
+    """
+    for read in STAGE_READS.get(stage, ()):
+        if read in summary.failed or read in summary.skipped:
+            return read
+    return None
 
 
 @contextlib.contextmanager

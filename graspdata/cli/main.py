@@ -129,6 +129,9 @@ def run(
         out.print(table)
     for published in summary.published_paths():
         out.print(f"release: {published.resolve()}", soft_wrap=True, highlight=False)
+    incomplete = summary.incomplete_message()
+    if incomplete is not None:
+        raise fail(incomplete)
     if strict and summary.rejected:
         raise fail(f"{summary.rejected} object(s) rejected (--strict)")
 

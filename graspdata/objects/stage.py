@@ -37,6 +37,9 @@ class ObjectStageSummary:
     cache_hits: int = 0
     seconds: float = 0.0
     table: Path | None = None
+    # Objects whose task failed (a worker died, an OSError): rows of status rejected with
+    # the error, but not a verdict on the mesh; a rerun processes them again.
+    failures: dict[str, str] = field(default_factory=dict)
 
     @property
     def status_counts(self) -> Counter[str]:
@@ -113,11 +116,13 @@ def build_objects(
     jobs = [ObjectJob(s, config.processing, out_dir) for s in sources]
     results = run_tasks(process_object, jobs, executor, "objects", show_progress)
     outcomes: dict[int, ObjectOutcome] = dict(results.values)
+    failures = {}
     for index, error in results.errors.items():  # infrastructure failure: a rejected row
         outcomes[index] = _failed_outcome(sources[index], error)
+        failures[sources[index].object_id] = error
     for index in sorted(outcomes):
         _log_outcome(outcomes[index])
-    summary = ObjectStageSummary()
+    summary = ObjectStageSummary(failures=failures)
     summary.records = [outcomes[i].record for i in range(len(jobs))]
     summary.cache_hits = sum(o.cache_hit for o in outcomes.values())
     rows = _merge_rows(read_records(workdir), summary.records) if merge else summary.records
@@ -177,8 +182,9 @@ def _line(summary: ObjectStageSummary, seconds: float) -> StageLine:
         seconds,
         f"{len(summary.records)} objects",
         summary.cache_hits,
-        counts["rejected"],
+        len(summary.failures),
         f"{counts['ok']} ok, {counts['repaired']} repaired, {counts['rejected']} rejected",
+        facts={"failures": dict(summary.failures)},
     )
 
 

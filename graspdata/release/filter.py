@@ -5,7 +5,9 @@ stream. Here the rule is explicit and configurable (``FilterStageConfig``): the 
 reason that applies, in this order, is recorded:
 
 1. ``object_rejected``: the object stage rejected the mesh;
-2. ``no_trials``: no trial file, or an empty one;
+2. ``no_trials``: no trial file (the object was never sampled), or an empty one; an object
+   with candidates but no trial file stops the release plan instead (its simulation
+   failed or has not run);
 3. ``too_few_successes``: fewer than ``min_successes`` successful trials;
 4. ``low_yield``: successes / candidates below ``min_yield``.
 """

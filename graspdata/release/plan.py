@@ -34,7 +34,7 @@ from graspdata.release.trials import (
     read_trial_counts,
     read_trial_params,
 )
-from graspdata.workdir import trial_path, trials_dir
+from graspdata.workdir import candidates_dir, trial_path, trials_dir
 
 log = logging.getLogger(__name__)
 
@@ -96,15 +96,29 @@ def object_decisions(
     if not records:
         raise PlanError(f"{table_path(workdir)}: no object table (run the objects stage first)")
     counts: dict[str, TrialCounts] = {}
+    unsimulated = []
     for record in records:
         path = trial_path(workdir, record["object_id"])
         if path.is_file():
             counts[record["object_id"]] = read_trial_counts(path)
+        elif record["status"] != "rejected" and _has_candidates(workdir, record["object_id"]):
+            unsimulated.append(record["object_id"])
+    if unsimulated:  # a release without them would lack them for good
+        shown = ", ".join(unsimulated[:5]) + (" …" if len(unsimulated) > 5 else "")
+        raise PlanError(
+            f"{len(unsimulated)} object(s) have candidates but no trials ({shown}): their "
+            "simulation failed or has not run; run graspdata simulate (or rerun graspdata "
+            "run) first"
+        )
     known = {r["object_id"] for r in records}
     for path in sorted(trials_dir(workdir).glob("*.parquet")):
         if path.stem not in known:
             log.warning("%s: object not in the object table; its trials are ignored", path)
     return records, filter_objects(records, counts, config.filter or FilterStageConfig())
+
+
+def _has_candidates(workdir: Path, object_id: str) -> bool:
+    return (candidates_dir(workdir) / f"{object_id}.parquet").is_file()
 
 
 def decision_row(

@@ -24,6 +24,10 @@ class PipelineSummary:
 
     stage_seconds: dict[str, float] = field(default_factory=dict)
     results: dict[str, Any] = field(default_factory=dict)
+    # Stages with failed tasks (stage -> how many), and the stages not run because they
+    # read the output of one of those (stage -> the stage it waits for).
+    failed: dict[str, int] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
 
     def __getattr__(self, name: str) -> Any:
         results = self.__dict__.get("results", {})
@@ -35,6 +39,20 @@ class PipelineSummary:
     def rejected(self) -> int:
         objects = self.results.get("objects")
         return objects.rejected if objects is not None else 0
+
+    def incomplete_message(self) -> str | None:
+        """One line on failed tasks and the stages they held back; None if all ran."""
+        if not self.failed:
+            return None
+        failed = ", ".join(
+            f"{stage} ({n} failed task{'s' * (n != 1)})" for stage, n in self.failed.items()
+        )
+        skipped = ", ".join(self.skipped)
+        held = f"; not run, since they read its output: {skipped}" if skipped else ""
+        return (
+            f"incomplete: {failed}{held}. Fix what the warnings above name and rerun: "
+            "finished work is reused"
+        )
 
     def published_paths(self) -> list[Path]:
         """The release folders this run published (or found already published): every

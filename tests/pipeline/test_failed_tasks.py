@@ -1,0 +1,59 @@
+"""A run whose tasks failed publishes nothing from them and says so (exit code 1)."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+from typer.testing import CliRunner
+
+from graspdata.cli.main import app
+from graspdata.config import parse_config
+from graspdata.release.plan import PlanError, object_decisions
+from tests.pipeline.conftest import with_stages
+from tests.pipeline.tiny import tiny_config, tiny_toml
+
+runner = CliRunner()
+
+
+def _break_a_hull(work):
+    """Truncate one object's first collision hull: MuJoCo cannot load that object."""
+    hull = sorted((work / "objects").glob("*/hull_000.stl"))[0]
+    backup = hull.with_suffix(".good")
+    shutil.copyfile(hull, backup)
+    hull.write_bytes(hull.read_bytes()[:100])
+    return hull, backup
+
+
+def test_failed_trials_hold_back_the_release_until_a_rerun_completes(
+    sampled_copy, tiny_meshes, tmp_path
+):
+    config = tmp_path / "tiny.toml"
+    config.write_text(tiny_toml(tiny_meshes))
+    hull, backup = _break_a_hull(sampled_copy)
+    broken = hull.parent.name
+    args = ["--quiet", "run", str(config), "-w", str(sampled_copy), "-j", "1"]
+    args += ["--releases", str(tmp_path / "releases"), "--data-cards", str(tmp_path / "cards")]
+    result = runner.invoke(app, args)
+    output = " ".join(result.output.split())
+    assert result.exit_code == 1, result.output
+    assert "incomplete: simulate (1 failed task)" in output
+    assert "not run, since they read its output: filter, split, release" in output
+    assert not (tmp_path / "releases").exists()  # nothing published without the object
+
+    shutil.copyfile(backup, hull)  # fixed: the rerun simulates it and publishes all three
+    backup.unlink()
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    manifest = (tmp_path / "releases" / "tiny" / "1.0.0" / "manifest.json").read_text()
+    assert f'"{broken}"' in manifest
+
+
+def test_a_release_refuses_objects_whose_trials_are_missing(finished_run, tiny_meshes, tmp_path):
+    work, _, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    missing = sorted((copy / "trials").glob("*.parquet"))[0]
+    missing.unlink()  # as a failed or unfinished simulate leaves it
+    config = with_stages(parse_config(tiny_config(tiny_meshes)), ["release"])
+    with pytest.raises(PlanError, match=f"have candidates but no trials \\({missing.stem}\\)"):
+        object_decisions(copy, config)
