@@ -56,6 +56,29 @@ def sha256_json(value: Any) -> str:
 _IN_PROGRESS: set[Path] = set()
 
 
+def _umask() -> int:
+    """This process's umask, read without changing it where Linux says it."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: set and restore (a brief window for other threads)
+    os.umask(mask)
+    return mask
+
+
+def _as_created(path: Path, mode: int) -> Path:
+    """Give a ``mkstemp``/``mkdtemp`` path (0600/0700) the mode a plain create would get.
+
+    Published releases and workdir tables must be readable by whom the umask allows
+    (a shared ``/data/releases``), not only by their writer.
+    """
+    os.chmod(path, mode & ~_umask())
+    return path
+
+
 def remove_in_progress() -> None:
     """Remove every temporary file or folder this process has not finished writing."""
     for path in list(_IN_PROGRESS):
@@ -76,7 +99,7 @@ def atomic_path(target: Path) -> Iterator[Path]:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = _as_created(Path(tmp_name), 0o666)
     _IN_PROGRESS.add(tmp)
     try:
         yield tmp
@@ -106,6 +129,7 @@ def atomic_dir(target: Path) -> Iterator[Path]:
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    _as_created(tmp, 0o777)
     _IN_PROGRESS.add(tmp)
     try:
         yield tmp
@@ -172,4 +196,5 @@ def staging_dir(parent: Path, name: str) -> Path:
     parent = Path(parent)
     parent.mkdir(parents=True, exist_ok=True)
     remove_stale_staging(parent, name)
-    return Path(tempfile.mkdtemp(prefix=f".{name}.{_owner()}.", suffix=".tmp", dir=parent))
+    folder = Path(tempfile.mkdtemp(prefix=f".{name}.{_owner()}.", suffix=".tmp", dir=parent))
+    return _as_created(folder, 0o777)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import stat
 
 import pytest
 from typer.testing import CliRunner
@@ -45,8 +47,13 @@ def test_failed_trials_hold_back_the_release_until_a_rerun_completes(
     backup.unlink()
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
-    manifest = (tmp_path / "releases" / "tiny" / "1.0.0" / "manifest.json").read_text()
-    assert f'"{broken}"' in manifest
+    release = tmp_path / "releases" / "tiny" / "1.0.0"
+    assert f'"{broken}"' in (release / "manifest.json").read_text()
+    umask = os.umask(0)
+    os.umask(umask)
+    for published in (release, release / "manifest.json", tmp_path / "cards" / "tiny.md"):
+        default = 0o777 if published.is_dir() else 0o666  # readable by whom the umask allows
+        assert stat.S_IMODE(published.stat().st_mode) == default & ~umask, published
 
 
 def test_a_release_refuses_objects_whose_trials_are_missing(finished_run, tiny_meshes, tmp_path):
