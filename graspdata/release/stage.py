@@ -64,6 +64,7 @@ FILTER_TABLE = "objects.parquet"
 SPLITS_TABLE = "splits.parquet"
 SPLITS_SCHEMA = "splits"
 SETTINGS_FILE = "settings.json"
+FILTER_SPLIT = ("filter", "split")  # the sections settings.json records
 
 
 def load_stage_config(workdir: Path, config: Path | None = None) -> PipelineConfig:
@@ -91,7 +92,9 @@ def load_stage_config(workdir: Path, config: Path | None = None) -> PipelineConf
 def with_recorded_settings(workdir: Path, config: PipelineConfig) -> PipelineConfig:
     """``config`` with the ``[filter]``/``[split]`` the workdir's last filter/split used."""
     recorded = read_recorded_settings(workdir)
-    if recorded is None:
+    if recorded is None or dataset_settings(config) == {k: recorded[k] for k in FILTER_SPLIT}:
+        # the config decides the same: keep its own sections (a seed left to the pipeline
+        # seed stays so), so the release is byte-identical to the one graspdata run makes
         return effective_config(config)
     data = {**config.resolved(), "filter": recorded["filter"], "split": recorded["split"]}
     return effective_config(parse_config(data, origin=str(settings_path(workdir))))
@@ -146,7 +149,7 @@ def check_recorded_settings(workdir: Path, config: PipelineConfig) -> None:
     if recorded is None:
         return
     wanted = dataset_settings(config)
-    decided = {key: recorded[key] for key in ("filter", "split")}
+    decided = {key: recorded[key] for key in FILTER_SPLIT}
     if decided != wanted:
         by = recorded.get("recorded_by", "filter/split")
         raise PlanError(

@@ -1,4 +1,4 @@
-"""A run whose tasks failed publishes nothing from them and says so (exit code 1)."""
+"""Incomplete runs: failed tasks publish nothing (exit 1); a release command finishes a run."""
 
 from __future__ import annotations
 
@@ -64,3 +64,24 @@ def test_a_release_refuses_objects_whose_trials_are_missing(finished_run, tiny_m
     config = with_stages(parse_config(tiny_config(tiny_meshes)), ["release"])
     with pytest.raises(PlanError, match=f"have candidates but no trials \\({missing.stem}\\)"):
         object_decisions(copy, config)
+
+
+def test_the_release_command_republishes_the_runs_release_byte_for_byte(finished_run, tmp_path):
+    """Finishing an interrupted run with ``graspdata release`` gives the run's bytes."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    again = tmp_path / "releases"
+    result = runner.invoke(
+        app,
+        ["--quiet", "release", "-w", str(copy), "--releases", str(again)]
+        + ["--data-cards", str(tmp_path / "cards")],
+    )
+    assert result.exit_code == 0, result.output
+    run_manifest = releases / "tiny" / "1.0.0" / "manifest.json"
+    assert (again / "tiny" / "1.0.0" / "manifest.json").read_bytes() == run_manifest.read_bytes()
+    result = runner.invoke(  # into the run's own folder: identical, so accepted
+        app,
+        ["--quiet", "release", "-w", str(copy), "--releases", str(releases)]
+        + ["--data-cards", str(tmp_path / "cards")],
+    )
+    assert result.exit_code == 0 and "already published, identical" in result.output
