@@ -108,10 +108,15 @@ def check_assets(
             message = f"{hulls} hull files, objects.parquet n_hulls = {expected}"
             report.add("assets", where, message, object_id=object_id)
         if (folder / layout.MJCF_FILE).is_file():
-            for name in _mjcf_files(folder / layout.MJCF_FILE):
+            referenced = _mjcf_files(folder / layout.MJCF_FILE)
+            for name in referenced:
                 if not (folder / name).is_file():
                     message = f"references {name}, which is missing"
                     report.add("assets", f"{where}/{layout.MJCF_FILE}", message, object_id)
+            if all((folder / name).is_file() for name in referenced):
+                _check_object_model(folder / layout.MJCF_FILE, where, object_id, report)
+        if (folder / layout.MESH_FILE).is_file():
+            _check_object_mesh(folder / layout.MESH_FILE, where, object_id, report)
     if meshes.is_dir():
         for folder in sorted(p for p in meshes.iterdir() if p.name not in kept):
             report.add("assets", f"{layout.MESHES_DIR}/{folder.name}", "not a kept object")
@@ -137,6 +142,34 @@ def check_assets(
         message = f"root_body {hand.root_body!r} is not a body of the model"
         report.add("assets", hand.mjcf, message)
     _check_hand_limits(model, hand, report)
+
+
+def _check_object_model(mjcf: Path, where: str, object_id: str, report: CheckReport) -> None:
+    """MuJoCo compiles the object with its hulls, as replay and evaluation will."""
+    import mujoco
+
+    try:
+        mujoco.MjModel.from_xml_path(str(mjcf))
+    except ValueError as error:
+        message = f"MuJoCo cannot load it: {str(error).splitlines()[0]}"
+        report.add("assets", f"{where}/{mjcf.name}", message, object_id=object_id)
+
+
+def _check_object_mesh(mesh_path: Path, where: str, object_id: str, report: CheckReport) -> None:
+    """The visual mesh is a closed surface (penetration depth and volume are measured in it)."""
+    import trimesh
+
+    file = f"{where}/{mesh_path.name}"
+    try:
+        mesh = trimesh.load(mesh_path, force="mesh")
+    except Exception as error:  # noqa: BLE001  (any parser error: the file is not a mesh)
+        report.add("assets", file, f"cannot be read as a mesh ({error})", object_id=object_id)
+        return
+    if len(mesh.faces) < 4:
+        message = f"{len(mesh.faces)} faces: not a closed surface"
+        report.add("assets", file, message, object_id=object_id)
+    elif not mesh.is_watertight:
+        report.add("assets", file, "not watertight", object_id=object_id)
 
 
 def _check_hand_limits(model: object, hand: Hand, report: CheckReport) -> None:

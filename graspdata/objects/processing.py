@@ -10,6 +10,7 @@ escapes only for infrastructure failures (disk full, ...).
 from __future__ import annotations
 
 import json
+import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ import mujoco
 import numpy as np
 import trimesh
 
-from graspdata.atomic import atomic_dir, sha256_bytes, sha256_json
+from graspdata.atomic import atomic_dir, sha256_bytes, sha256_file, sha256_json
 from graspdata.config import ProcessingConfig
 from graspdata.objects.decomposition import decompose, hull_gap_m
 from graspdata.objects.mjcf import MJCF_NAME, VISUAL_MESH, hull_file_name, object_mjcf
@@ -33,6 +34,8 @@ from graspdata.objects.sources import ObjectSource, read_raw_mesh
 PROCESSING_VERSION = 3
 META_NAME = "meta.json"
 CLOUD_NAME = "cloud.npz"
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -101,7 +104,25 @@ def _read_cached(object_dir: Path, key: str) -> dict[str, Any] | None:
     except (OSError, json.JSONDecodeError):
         return None
     record = meta.get("record")
-    return record if record and record.get("cache_key") == key else None
+    if not record or record.get("cache_key") != key:
+        return None
+    changed = _changed_files(object_dir, meta.get("files") or {})
+    if changed:
+        log.warning("%s: %s changed since it was built; building it again", object_dir, changed)
+        return None
+    return record
+
+
+def _changed_files(object_dir: Path, files: dict[str, str]) -> str | None:
+    """The first recorded file of a cached folder that is missing or differs, or None.
+
+    Folders built before the hashes were recorded have none to compare.
+    """
+    for name, digest in sorted(files.items()):
+        path = object_dir / name
+        if not path.is_file() or sha256_file(path) != digest:
+            return name
+    return None
 
 
 def _mass_properties(
@@ -138,6 +159,8 @@ def _write_object_folder(
         np.savez(tmp / CLOUD_NAME, points=points, normals=normals)
         (tmp / MJCF_NAME).write_text(mjcf_text)
         mujoco.MjModel.from_xml_path(str(tmp / MJCF_NAME))  # MuJoCo must accept the hulls
+        files = {path.name: sha256_file(path) for path in sorted(tmp.iterdir())}
+        meta = {**meta, "files": files}
         (tmp / META_NAME).write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
 
 

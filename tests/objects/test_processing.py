@@ -140,6 +140,19 @@ def test_changed_settings_or_source_miss_the_cache(tmp_path, fast_processing):
     assert not changed.cache_hit and changed.record["cache_key"] != key
 
 
+def test_a_cached_folder_whose_files_changed_is_built_again(tmp_path, fast_processing):
+    job = _job(tmp_path, can_mesh(), fast_processing)
+    first = process_object(job)
+    folder = tmp_path / "objects" / "thing"
+    hull = sorted(folder.glob("hull_*.stl"))[0]
+    good = hull.read_bytes()
+    hull.write_bytes(good[:100])  # a damaged disk, a stray edit: the key still matches
+    again = process_object(job)
+    assert not again.cache_hit and again.record == first.record
+    assert hull.read_bytes() == good
+    assert process_object(job).cache_hit
+
+
 def test_failed_write_leaves_no_half_written_folder(tmp_path, fast_processing, monkeypatch):
     job = _job(tmp_path, box_mesh(), fast_processing)
 

@@ -87,6 +87,17 @@ def _edit_cloud(root: Path) -> None:
     save_manifest(root, load_manifest(root))
 
 
+def _truncate_asset(name: str) -> Callable[[Path], None]:
+    """Cut OBJECT's ``name`` (a hull, the visual mesh) to 100 bytes, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        path = sorted((root / "meshes" / OBJECT).glob(name))[0]
+        path.write_bytes(path.read_bytes()[:100])
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
 def _bump_count(manifest: dict) -> None:
     manifest["counts"]["grasps"]["train"] += 1
 
@@ -214,6 +225,8 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     ("NaN in a cloud", _edit_cloud, "finite-values", "clouds.zarr", False),
+    ("a truncated collision hull", _truncate_asset("hull_*.stl"), "assets", "cannot load", False),
+    ("a truncated visual mesh", _truncate_asset("mesh.obj"), "assets", "mesh.obj", False),
 ]
 
 
