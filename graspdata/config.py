@@ -28,9 +28,43 @@ class ConfigError(ValueError):
 
 
 class StrictModel(BaseModel):
-    """Base for config sections: unknown keys are errors, values are immutable."""
+    """Base for config sections: unknown keys are errors, values are immutable.
+
+    Numbers and switches must be written as such: pydantic would read ``count = true``
+    as 1, ``count = "3"`` as 3 and ``penetration = 0`` as false.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_coerced_scalars(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        for name, field in cls.model_fields.items():
+            if name not in data:
+                continue
+            value, kinds = data[name], _scalar_kinds(field.annotation)
+            switch = "bool" in kinds and not kinds & {"int", "float", "str"}
+            if switch and not isinstance(value, bool) and isinstance(value, int | str):
+                raise ValueError(f"{name}: expected true or false, got {value!r}")
+            wrong = (bool,) if "bool" in kinds else (bool, str)
+            if kinds & {"int", "float"} and "str" not in kinds and isinstance(value, wrong):
+                raise ValueError(f"{name}: expected a number, got {value!r}")
+        return data
+
+
+def _scalar_kinds(annotation: Any) -> set[str]:
+    """Which of bool, int, float, str an annotation (or its union members) is."""
+    import types
+    import typing
+
+    members = (
+        typing.get_args(annotation)
+        if typing.get_origin(annotation) in (typing.Union, types.UnionType)
+        else (annotation,)
+    )
+    return {kind.__name__ for kind in members if kind in (bool, int, float, str)}
 
 
 class CoacdConfig(StrictModel):

@@ -90,6 +90,7 @@ def run_pipeline(
             address=address,
             workers=workers,
             chunk_size=chunk_size,
+            releases_dir=str(Path(releases_dir).resolve()),
             graspdata_version=__version__,
             pid=os.getpid(),
         )

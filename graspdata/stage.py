@@ -87,6 +87,7 @@ class LastRun:
     failed: dict[str, dict[str, str]]  # stage -> object_id -> error
     release_path: Path | None
     stages_started: frozenset[str] = frozenset()
+    releases_dir: Path | None = None  # where that run published (its --releases)
 
     def interrupted_in(self, stage: str) -> bool:
         """Whether the last run started ``stage`` and stopped before it ended."""

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass
+import math
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 TRIAL_PARAMS_FILE = "trial_params.json"
@@ -132,6 +133,8 @@ class SimParams:
     check_every_steps: int = 10
 
     def __post_init__(self) -> None:
+        for field in fields(self):
+            _check_value(field.name, str(field.type), getattr(self, field.name))
         for name, choices in (
             ("integrator", INTEGRATORS),
             ("cone", CONES),
@@ -191,3 +194,32 @@ def read_sim_params(folder: Path) -> SimParams:
     if params.params_hash() != payload["params_sha256"]:
         raise ValueError(f"{path}: params do not match their hash")
     return params
+
+
+def _check_value(name: str, kind: str, value: object) -> None:
+    """A field's value is of its declared kind: numbers finite, never a bool or a string.
+
+    A ``--set timestep_s=nan`` or a hand-edited ``trial_params.json`` then fails here with
+    the field's name, not deep inside a comparison.
+    """
+    if value is None and kind.endswith("| None"):
+        return
+    base = kind.removesuffix(" | None")
+    if base.startswith("tuple["):
+        items = value if isinstance(value, tuple) else None
+        if items is None or not all(_is_number(v, "float") for v in items):
+            raise ValueError(f"SimParams.{name} must be a tuple of finite numbers, got {value!r}")
+        return
+    if base in ("float", "int") and not _is_number(value, base):
+        wanted = "an integer" if base == "int" else "a finite number"
+        raise ValueError(f"SimParams.{name} must be {wanted}, got {value!r}")
+    if base == "str" and not isinstance(value, str):
+        raise ValueError(f"SimParams.{name} must be a string, got {value!r}")
+
+
+def _is_number(value: object, kind: str) -> bool:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    if kind == "int" and not isinstance(value, int):
+        return False
+    return math.isfinite(value)

@@ -144,3 +144,31 @@ def test_the_sample_help_names_every_registered_hand():
     option = inspect.signature(grasps.sample).parameters["hand"].default
     assert option.default == DEFAULT_HAND
     assert option.help == f"Hand model (graspdata.hands: {', '.join(available_hands())})."
+
+
+def test_run_reports_clashing_object_ids_in_one_line(tmp_path):
+    meshes = tmp_path / "meshes"
+    write_mesh(meshes / "a b.stl", box_mesh())  # both become object id a_b
+    write_mesh(meshes / "a_b.stl", can_mesh())
+    config = tmp_path / "clash.toml"
+    config.write_text(
+        '[pipeline]\nname = "clash"\nstages = ["objects"]\n'
+        f'[[objects.sets]]\nsource = "mesh-dir"\npath = "{meshes}"\n'
+    )
+    result = runner.invoke(app, ["--quiet", "run", str(config), "-w", str(tmp_path / "w")])
+    assert result.exit_code == 2, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    text = " ".join(result.output.split())
+    assert "object ids appear more than once: 'mesh_a_b' from" in text
+    assert "a b.stl" in text and "a_b.stl" in text
+
+
+def test_run_reports_a_release_plan_problem_in_one_line(tmp_path):
+    config = tmp_path / "rel.toml"
+    config.write_text(
+        '[pipeline]\nname = "rel"\nstages = ["filter"]\n[filter]\nmin_successes = 1\n'
+    )
+    result = runner.invoke(app, ["--quiet", "run", str(config), "-w", str(tmp_path / "w")])
+    assert result.exit_code == 2, result.output
+    text = " ".join(result.output.split())
+    assert text.startswith("error: ") and "no object table (run the objects stage first)" in text

@@ -53,6 +53,30 @@ def test_quickstart_is_found_by_name():
         ),
         (lambda d: d.pop("objects"), r"stage 'objects' is listed but has no \[objects\] section"),
         (lambda d: d["pipeline"].pop("name"), r"pipeline\.name: required key is missing"),
+        (  # not read as 1: a switch is not a number
+            lambda d: d["objects"]["sets"][0].update(count=True),
+            r"objects\.sets\[0\]: count: expected a number, got True",
+        ),
+        (
+            lambda d: d["objects"]["sets"][0].update(count="3"),
+            r"objects\.sets\[0\]: count: expected a number, got '3'",
+        ),
+        (
+            lambda d: d.update(
+                pipeline={"name": "x", "stages": ["objects", "sample", "simulate"]},
+                sample={},
+                simulate={"penetration": 0},
+            ),
+            r"simulate: penetration: expected true or false, got 0",
+        ),
+        (
+            lambda d: d.update(
+                pipeline={"name": "x", "stages": ["objects", "sample", "simulate"]},
+                sample={},
+                simulate={"params": {"timestep_s": "nan"}},
+            ),
+            r"SimParams\.timestep_s must be a finite number, got 'nan'",
+        ),
     ],
 )
 def test_bad_config_names_the_key(mutate, message):

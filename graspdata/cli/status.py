@@ -13,13 +13,16 @@ from graspdata.cli.common import fail, out
 
 def status_command(
     workdir: Path = typer.Argument(..., help="The workdir of a graspdata run."),
-    releases: Path = typer.Option(
-        Path("releases"), "--releases", help="RELEASES folder, if the run log does not say."
+    releases: Path | None = typer.Option(
+        None,
+        "--releases",
+        help="RELEASES folder (default: where the last run published, else ./releases).",
     ),
     as_json: bool = typer.Option(False, "--json", help="Print machine-readable JSON."),
 ) -> None:
     """Per stage: done, pending, stale and failed objects, and the release."""
     from graspdata.config import ConfigError
+    from graspdata.runs.lock import lock_holder
     from graspdata.runs.status import last_run, status_json, workdir_status
 
     if not workdir.is_dir():
@@ -45,7 +48,10 @@ def status_command(
     if run.path is None:
         out.print("no run log yet", highlight=False)
         return
+    holder = lock_holder(workdir)
     verdict = "finished" if run.ended else "did not finish (interrupted or failed)"
+    if holder is not None and not run.ended:
+        verdict = f"is running ({holder})"
     out.print(f"last run: {run.path.name} {verdict}", highlight=False, soft_wrap=True)
     for stage, failures in run.failed.items():
         for object_id, error in failures.items():

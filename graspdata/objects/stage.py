@@ -12,7 +12,13 @@ from typing import Any
 from graspdata.config import ObjectSetConfig, ObjectsStageConfig
 from graspdata.executors import Executor
 from graspdata.objects import folders
-from graspdata.objects.processing import ObjectJob, ObjectOutcome, empty_record, process_object
+from graspdata.objects.processing import (
+    META_NAME,
+    ObjectJob,
+    ObjectOutcome,
+    empty_record,
+    process_object,
+)
 from graspdata.objects.sources import ObjectSource
 from graspdata.objects.table import read_records, write_table
 from graspdata.stage import (
@@ -86,12 +92,24 @@ def _with_mass(source: ObjectSource, mass_kg: float) -> ObjectSource:
     return replace(source, mass_kg=mass_kg)
 
 
+class ObjectSetError(ValueError):
+    """Configured object sets that cannot be built together (one line, names the files)."""
+
+
 def enumerate_sets(config: ObjectsStageConfig, seed: int) -> list[ObjectSource]:
     """All sources of a stage config; object ids must be unique across sets."""
     sources = [s for set_config in config.sets for s in enumerate_set(set_config, seed)]
     duplicates = [oid for oid, n in Counter(s.object_id for s in sources).items() if n > 1]
     if duplicates:
-        raise ValueError(f"object ids appear more than once: {', '.join(sorted(duplicates))}")
+        clashes = "; ".join(
+            f"{oid!r} from " + ", ".join(s.source_path for s in sources if s.object_id == oid)
+            for oid in sorted(duplicates)[:3]
+        )
+        more = f" (and {len(duplicates) - 3} more ids)" if len(duplicates) > 3 else ""
+        raise ObjectSetError(
+            f"object ids appear more than once: {clashes}{more}; rename a file or give the "
+            "sets different folders"
+        )
     return sources
 
 
@@ -189,7 +207,28 @@ def _line(summary: ObjectStageSummary, seconds: float) -> StageLine:
 
 
 def _status(ctx: StatusContext) -> StageStatus:
-    return objects_status(ctx.workdir, ctx.run)
+    """The table's state, or how far a build got when configured objects are not in it."""
+    status = objects_status(ctx.workdir, ctx.run)
+    if ctx.config.objects is None:
+        return status
+    try:
+        wanted = [s.object_id for s in enumerate_sets(ctx.config.objects, ctx.config.pipeline.seed)]
+    except (OSError, ValueError):  # the run itself reports a config it cannot enumerate
+        return status
+    in_table = {r["object_id"] for r in read_records(ctx.workdir)}
+    missing = [oid for oid in wanted if oid not in in_table]
+    if not missing:
+        return status
+    folders = objects_dir(ctx.workdir)
+    built = sum((folders / oid / META_NAME).is_file() for oid in missing)
+    done = len(wanted) - len(missing) + built
+    detail = (
+        f"{done} of {len(wanted)} configured objects built; the table lists them once the "
+        "stage ends"
+    )
+    return StageStatus(
+        "objects", "partial" if done else "pending", done, len(wanted) - done, 0, 0, detail
+    )
 
 
 def objects_status(workdir: Path, run: LastRun) -> StageStatus:

@@ -12,13 +12,15 @@ was published.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 from graspdata.config import PipelineConfig, parse_config
+from graspdata.release.layout import DEFAULT_RELEASES_DIR
 from graspdata.runs.log import read_events, run_logs
 from graspdata.stage import LastRun, StageStatus, StatusContext, get_stage
+from graspdata.stages import STAGE_READS
 from graspdata.workdir import RESOLVED_CONFIG
 
 __all__ = ["LastRun", "StageStatus", "last_run", "status_json", "workdir_status"]
@@ -34,7 +36,10 @@ def last_run(workdir: Path) -> LastRun:
     ended: set[str] = set()
     started: set[str] = set()
     release: Path | None = None
+    releases_dir: Path | None = None
     for event in events:
+        if event["event"] == "run_start" and event.get("releases_dir"):
+            releases_dir = Path(event["releases_dir"])
         if event["event"] == "stage_start":
             started.add(event["stage"])
         if event["event"] == "task" and not event.get("ok", True):
@@ -46,7 +51,9 @@ def last_run(workdir: Path) -> LastRun:
             if event.get("release_path"):
                 release = Path(event["release_path"])
     is_ended = any(e["event"] == "run_end" for e in events)
-    return LastRun(logs[-1], is_ended, frozenset(ended), failed, release, frozenset(started))
+    return LastRun(
+        logs[-1], is_ended, frozenset(ended), failed, release, frozenset(started), releases_dir
+    )
 
 
 def load_resolved(workdir: Path) -> PipelineConfig | None:
@@ -57,22 +64,43 @@ def load_resolved(workdir: Path) -> PipelineConfig | None:
     return parse_config(json.loads(path.read_text()), origin=str(path))
 
 
-def workdir_status(workdir: Path, releases_dir: Path = Path("releases")) -> list[StageStatus]:
+def workdir_status(workdir: Path, releases_dir: Path | None = None) -> list[StageStatus]:
     """Every stage of the last run's config, in order (objects only without a config).
 
-    Each stage reads its own status from the files (``Stage.status``)."""
+    Each stage reads its own status from the files (``Stage.status``). Releases are
+    looked for in ``releases_dir``, else where the last run published, else ./releases."""
     workdir = Path(workdir)
     run = last_run(workdir)
+    releases_dir = releases_dir or run.releases_dir or DEFAULT_RELEASES_DIR
     config = load_resolved(workdir)
     if config is None:
         from graspdata.objects.stage import objects_status
 
         return [objects_status(workdir, run)]
     context = StatusContext(workdir, config, run, releases_dir)
-    return [get_stage(stage).status(context) for stage in config.pipeline.stages]
+    statuses: dict[str, StageStatus] = {}
+    for stage in config.pipeline.stages:
+        statuses[stage] = _after_inputs(get_stage(stage).status(context), statuses)
+    return list(statuses.values())
 
 
-def status_json(workdir: Path, releases_dir: Path = Path("releases")) -> dict[str, Any]:
+def _after_inputs(status: StageStatus, earlier: dict[str, StageStatus]) -> StageStatus:
+    """A stage is not done while a stage it reads is not: it has more to do once that is.
+
+    Its own files may look complete (no objects yet means no candidates to sample), but a
+    rerun would do more work.
+    """
+    if status.state != "done":
+        return status
+    for read in STAGE_READS.get(status.stage, ()):
+        if read in earlier and earlier[read].state != "done":
+            detail = f"waits for {read} ({earlier[read].state})"
+            detail += f"; {status.detail}" if status.detail else ""
+            return replace(status, state="pending", detail=detail)
+    return status
+
+
+def status_json(workdir: Path, releases_dir: Path | None = None) -> dict[str, Any]:
     """The status as JSON-able data (``graspdata status --json``)."""
     run = last_run(workdir)
     return {

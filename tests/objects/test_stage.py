@@ -86,7 +86,7 @@ def test_duplicate_object_ids_across_sets_are_an_error(mesh_folder, fast_process
         ],
         processing=fast_processing,
     )
-    with pytest.raises(ValueError, match="more than once: mesh_box"):
+    with pytest.raises(ValueError, match="more than once: 'mesh_box' from "):
         enumerate_sets(config, seed=0)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 
 import pyarrow.parquet as pq
@@ -11,7 +12,7 @@ from graspdata.config import parse_config
 from graspdata.pipeline import run_pipeline
 from graspdata.release.inputs import table_key
 from graspdata.release.stage import SPLITS_TABLE
-from graspdata.runs.lock import WorkdirBusyError, workdir_lock
+from graspdata.runs.lock import WorkdirBusyError, lock_holder, workdir_lock
 from graspdata.sim import object_trials
 from graspdata.workdir import dataset_dir
 from tests.pipeline.tiny import tiny_config
@@ -63,3 +64,10 @@ def test_fewer_candidates_keep_the_objects(work, tiny_meshes):
 def test_a_second_run_on_a_busy_workdir_is_refused(work, tiny_meshes):
     with workdir_lock(work), pytest.raises(WorkdirBusyError, match="in use by a running"):
         _rerun(work, tiny_config(tiny_meshes))
+
+
+def test_status_names_the_run_that_holds_the_lock(work):
+    assert lock_holder(work) is None
+    with workdir_lock(work):
+        assert lock_holder(work) == f"pid {os.getpid()}"
+    assert lock_holder(work) is None

@@ -30,8 +30,8 @@ def _break_a_hull(work):
 def test_failed_trials_hold_back_the_release_until_a_rerun_completes(
     sampled_copy, tiny_meshes, tmp_path
 ):
-    config = tmp_path / "tiny.toml"
-    config.write_text(tiny_toml(tiny_meshes))
+    config = tmp_path / "tiny.toml"  # without the object stage, which would rebuild the hull
+    config.write_text(tiny_toml(tiny_meshes).replace('"objects", "sample"', '"sample"'))
     hull, backup = _break_a_hull(sampled_copy)
     broken = hull.parent.name
     args = ["--quiet", "run", str(config), "-w", str(sampled_copy), "-j", "1"]

@@ -73,7 +73,18 @@ def test_status_tells_done_partial_and_stale(finished_run, tmp_path):
     data = json.loads(result.output)
     assert data["last_run"]["finished"] is True
     assert [s["state"] for s in data["stages"]][:3] == ["done", "done", "partial"]
-    assert data["stages"][5]["detail"].startswith("published ")
+    release = data["stages"][5]  # published, but not what the workdir would publish now
+    assert release["state"] == "pending" and "waits for simulate (partial)" in release["detail"]
+    assert "published " in release["detail"]
+
+    (copy / "objects" / "objects.parquet").unlink()  # as a run stopped in the object stage
+    states = {s.stage: (s.state, s.detail) for s in workdir_status(copy, releases)}
+    assert states["objects"] == (
+        "partial",
+        "3 of 3 configured objects built; the table lists them once the stage ends",
+    )
+    assert states["sample"][0] == "pending"
+    assert states["sample"][1].startswith("waits for objects (partial)")
 
 
 def test_the_release_manifest_holds_the_resolved_config(finished_run):
