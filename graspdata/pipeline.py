@@ -3,9 +3,9 @@
 It sits above every stage and owns what they share: the workdir lock, the run log,
 the executor (stages receive one, they never make their own), the spinner of stages
 without a bar of their own, failure records and the end-of-run summary. A stage that
-reads the output of a stage with failed tasks is not run (``PipelineSummary.skipped``). Which stages
-exist and what each does come from the registry (``graspdata.stages``); this module
-names none of them.
+reads the output of a stage with failed tasks is not run (``PipelineSummary.skipped``).
+Which stages exist and what each does come from the registry (``graspdata.stages``);
+this module names none of them.
 """
 
 from __future__ import annotations

@@ -95,6 +95,8 @@ def summary_tables(summary: PipelineSummary) -> list[Table]:
         stages.add_row(
             stage, f"{line.seconds:.1f}", line.done, cached, str(line.failed), line.detail
         )
+    for stage, reads in summary.skipped.items():
+        stages.add_row(stage, "", "not run", "", "", f"reads {reads}, which had failed tasks")
     stages.add_row("total", f"{sum(summary.stage_seconds.values()):.1f}", "", "", "", "")
     tables = [stages]
     rejected = rejected_objects(summary)

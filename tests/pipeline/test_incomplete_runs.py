@@ -42,6 +42,7 @@ def test_failed_trials_hold_back_the_release_until_a_rerun_completes(
     assert "incomplete: simulate (1 failed task)" in output
     assert "not run, since they read its output: filter, split, release" in output
     assert not (tmp_path / "releases").exists()  # nothing published without the object
+    assert result.output.count("not run") >= 3  # the table's rows of filter, split, release
 
     shutil.copyfile(backup, hull)  # fixed: the rerun simulates it and publishes all three
     backup.unlink()
