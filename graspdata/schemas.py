@@ -112,6 +112,7 @@ GENERATED_SCHEMAS = {
     "pipeline": "graspdata.config:PipelineConfig",
     "manifest": "graspdata.release.manifest_model:GraspManifest",
     "cornell-manifest": "graspdata.cornell.release:CornellManifest",
+    "cornell-benchmark": "graspdata.cornell.benchmark_manifest:BenchmarkManifest",
     "tactile-manifest": "graspdata.tactile.manifest_model:TactileManifest",
 }
 

@@ -31,6 +31,11 @@ import pyarrow.parquet as pq
 
 from graspdata import __version__
 from graspdata.atomic import atomic_dir, sha256_file, write_json_atomic
+from graspdata.cornell.benchmark_manifest import (
+    MANIFEST_FORMAT_VERSION,
+    MANIFEST_KIND,
+    parse_benchmark_manifest,
+)
 from graspdata.cornell.reader import CornellSource, ObjectLabel
 from graspdata.schemas import arrow_schema
 
@@ -43,8 +48,6 @@ WIDTH_TASKS = {"width5": 5, "width10": 10}
 TASK_TABLE = "tasks.parquet"
 MANIFEST = "manifest.json"
 # Every manifest names its kind and format version the same way (graspdata.release.kinds).
-MANIFEST_KIND = "cornell-benchmark"
-MANIFEST_FORMAT_VERSION = "1.0.0"
 
 # The task table's columns, from its published contract (schemas/cornell-tasks.schema.json).
 TASK_TABLE_SCHEMA = arrow_schema("cornell-tasks")
@@ -530,9 +533,13 @@ def write_benchmark(
 ) -> Path:
     """Write ``out_root/<name>/tasks.parquet`` and ``manifest.json``; all or nothing."""
     target = Path(out_root) / result.benchmark.name
+    facts = manifest(result, source, source_label)
+    _, problems = parse_benchmark_manifest(facts)
+    if problems:  # a bug here, not bad input: never write a manifest readers refuse
+        raise BenchmarkError(f"{target}: the manifest breaks its model: {problems[0]}")
     with atomic_dir(target) as staging:
         pq.write_table(task_table(result, source), staging / TASK_TABLE)
-        write_json_atomic(staging / MANIFEST, manifest(result, source, source_label))
+        write_json_atomic(staging / MANIFEST, facts)
     return target
 
 

@@ -19,6 +19,7 @@ import pyarrow.parquet as pq
 
 from graspdata.checks.assets import check_data_card
 from graspdata.checks.report import CheckReport
+from graspdata.cornell.benchmark_manifest import parse_benchmark_manifest
 from graspdata.cornell.benchmarks import (
     MANIFEST,
     MANIFEST_KIND,
@@ -59,8 +60,17 @@ def _read_benchmark(
         if not (root / folder / file).is_file():
             report.add("benchmark-files", f"{folder}/{file}", "missing")
             return None
-    info = json.loads((root / folder / MANIFEST).read_text())
     where = f"{folder}/{MANIFEST}"
+    try:
+        info = json.loads((root / folder / MANIFEST).read_text())
+    except json.JSONDecodeError as error:
+        report.add("benchmark-files", where, f"not valid JSON ({error})")
+        return None
+    _, problems = parse_benchmark_manifest(info)
+    for problem in problems:  # schemas/cornell-benchmark.schema.json
+        report.add("benchmark-files", where, problem)
+    if problems:
+        return None
     if info.get("kind") != MANIFEST_KIND or info.get("benchmark") != name:
         found = (info.get("kind"), info.get("benchmark"))
         report.add(

@@ -194,6 +194,7 @@ def test_written_benchmark_table_and_manifest(source, tmp_path):
     for row in rows:  # the published row contract, not only the Arrow types
         jsonschema.validate(row, load_schema("cornell-tasks"))
     manifest = json.loads((target / "manifest.json").read_text())
+    jsonschema.validate(manifest, load_schema("cornell-benchmark"))
     assert manifest["task_order"] == [f"object-{o}" for o, _ in OBJECT_TASKS]
     assert manifest["seed"] == 5 and manifest["train_fraction"] == 0.75
     assert manifest["counts"]["images_in_tasks"] == 12

@@ -107,6 +107,10 @@ def _bump_task(info: dict) -> None:
     info["tasks"][0]["n_train"] += 1
 
 
+def _drop_rules(info: dict) -> None:
+    del info["rules"]
+
+
 def _swap_order(manifest: dict) -> None:
     order = manifest["benchmarks"][BENCHMARK]["task_order"]
     order[0], order[1] = order[1], order[0]
@@ -144,6 +148,7 @@ CORRUPTIONS = {
     "image in two tasks": (_edit_table(_duplicate_row), "image-unique", "appears 2", T),
     "task named wrongly": (_edit_table(_wrong_task_name), "task-tables", "no-such-task", T),
     "task count": (_edit_json(B, _bump_task), "task-counts", "images/train/val", B),
+    "rules dropped": (_edit_json(B, _drop_rules), "benchmark-files", "rules", B),
     "task order": (_edit_json(M, _swap_order), "benchmark-files", "task_order", B),
     "release summary": (_edit_json(M, _bump_summary), "task-counts", f"benchmarks.{BENCHMARK}", M),
     "benchmark folder removed": (_drop_benchmark, "benchmark-files", "missing", T),
