@@ -52,6 +52,13 @@ class StageLine:
     detail: str = ""
     facts: dict[str, Any] = field(default_factory=dict)  # machine-readable extras
 
+    def __post_init__(self) -> None:
+        # the runner holds back the stages after one with failed tasks: a count, never text
+        if not isinstance(self.failed, int) or isinstance(self.failed, bool) or self.failed < 0:
+            raise TypeError(
+                f"StageLine({self.stage!r}).failed must be a count, not {self.failed!r}"
+            )
+
     def log_fields(self) -> dict[str, Any]:
         """The fields of the ``stage_end`` event."""
         return {

@@ -162,7 +162,11 @@ def _line(result: CornellStageSummary, seconds: float) -> StageLine:
     if result.release is not None:
         detail += f"; {publication_state(result.release.already_published)}: {result.release.path}"
     return StageLine(
-        "cornell", seconds, f"{synthesis.images_written} images", int(synthesis.reused), detail
+        "cornell",
+        seconds,
+        f"{synthesis.images_written} images",
+        int(synthesis.reused),
+        detail=detail,
     )
 
 
