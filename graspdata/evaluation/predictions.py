@@ -72,6 +72,13 @@ def _read(path: Path) -> pa.Table:
         parts = sorted(path.rglob("*.parquet"))
         if not parts:
             raise PredictionsError(f"{path}: a folder without .parquet files")
+        indexed = ["grasp_index" in pq.read_schema(p).names for p in parts]
+        if any(indexed) and not all(indexed):  # positions and given indices would collide
+            without = parts[indexed.index(False)].relative_to(path)
+            raise PredictionsError(
+                f"{path}: {without} has no grasp_index column but other parts do; give every "
+                "part one, or none (then a row's index is its position)"
+            )
         return concat(
             [
                 _normalized(pq.read_table(p), p) if _has_required(p) else pq.read_table(p)
@@ -155,9 +162,10 @@ def _h5_table(path: Path) -> pa.Table:
         raise PredictionsError(f"{path}: not a readable HDF5 file ({error})") from None
 
 
-def method_column(table: pa.Table, default: str) -> list[str]:
-    """Each row's method: the ``method`` column, else ``default`` (the file's name)."""
-    if "method" not in table.column_names:
+def method_column(table: pa.Table, default: str, given: bool = False) -> list[str]:
+    """Each row's method: ``default`` when it was ``given`` (``--method``), else the
+    ``method`` column, else ``default`` (the file's name)."""
+    if given or "method" not in table.column_names:
         return [default] * table.num_rows
     return [default if m is None else str(m) for m in table.column("method").to_pylist()]
 

@@ -18,7 +18,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -185,8 +185,17 @@ def _shard_path(out_dir: Path, method: str, object_id: str) -> Path:
     return Path(out_dir) / SHARDS_DIR / folder / f"{object_id}.parquet"
 
 
+class PredictionSet(NamedTuple):
+    """One predictions file: its rows and its method name (``named``: given by the user,
+    so it wins over a ``method`` column; otherwise the file's name, the column's fallback)."""
+
+    table: pa.Table
+    method: str
+    named: bool = False
+
+
 def plan_evaluation(
-    tables: Sequence[tuple[pa.Table, str]],
+    tables: Sequence[PredictionSet],
     source: ObjectSource,
     out_dir: Path,
     rule: PregraspRule,
@@ -205,8 +214,8 @@ def plan_evaluation(
     first_row: dict[tuple[str, str, int], int] = {}
     counters: dict[tuple[str, str], int] = {}
     offset = 0
-    for table, default_method in tables:
-        methods = preds.method_column(table, default_method)
+    for table, default_method, named in tables:
+        methods = preds.method_column(table, default_method, given=named)
         objects = preds.object_ids(table)
         indices = preds.grasp_indices(table, methods, objects, counters)
         for i in range(table.num_rows):
@@ -266,7 +275,7 @@ def plan_evaluation(
                 key,
             )
         )
-    merged = preds.concat([t for t, _ in tables], "the predictions")
+    merged = preds.concat([t.table for t in tables], "the predictions")
     return PlannedEvaluation(merged, jobs, invalid)
 
 

@@ -26,6 +26,7 @@ from graspdata.evaluation.report import REPORT, SUMMARY, methods_table, summariz
 from graspdata.evaluation.run import (
     OUTCOMES,
     ObjectEvaluation,
+    PredictionSet,
     merge_outcomes,
     plan_evaluation,
     run_planned,
@@ -72,6 +73,28 @@ def rule_for(settings: EvaluateStageConfig, params: SimParams) -> PregraspRule:
     return PregraspRule(backoff_m, settings.open_fraction, settings.squeeze_margin_rad)
 
 
+def _method_names(settings: EvaluateStageConfig) -> list[tuple[Path, str, bool]]:
+    """(file, method name, whether the user named it) of each predictions file.
+
+    An unnamed file is called after its file name; two such files of one name would be
+    merged into one method without a word (``runs/a/preds.parquet``, ``runs/b/...``).
+    """
+    if settings.methods is not None:
+        return [
+            (Path(p), m, True) for p, m in zip(settings.predictions, settings.methods, strict=True)
+        ]
+    named = [(Path(p), Path(p).stem, False) for p in settings.predictions]
+    stems = [name for _, name, _ in named]
+    clash = next((name for name in stems if stems.count(name) > 1), None)
+    if clash is not None:
+        files = ", ".join(str(p) for p, name, _ in named if name == clash)
+        raise preds.PredictionsError(
+            f"{files}: these predictions files would all be called {clash!r}; name each "
+            "with --method (or [evaluate] methods) to compare them"
+        )
+    return named
+
+
 def run_evaluation(
     settings: EvaluateStageConfig,
     out_dir: Path,
@@ -81,10 +104,9 @@ def run_evaluation(
     """Evaluate ``settings.predictions`` against ``settings.objects`` into ``out_dir``."""
     started = time.perf_counter()
     source = open_source(settings.objects)
-    names = settings.methods or [None] * len(settings.predictions)
     tables = [
-        (preds.read_predictions(path), name or Path(path).stem)
-        for path, name in zip(settings.predictions, names, strict=True)
+        PredictionSet(preds.read_predictions(path), name, named)
+        for path, name, named in _method_names(settings)
     ]
     rule = rule_for(settings, source.params)
     plan = plan_evaluation(tables, source, out_dir, rule, settings.penetration)

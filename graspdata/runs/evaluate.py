@@ -17,8 +17,12 @@ if TYPE_CHECKING:
 INPUTS_DIR = "inputs"
 
 
-def _as_path(predictions: Any, out_dir: Path, index: int) -> Path:
-    """A predictions file: a path as it is, a table (Arrow or pandas) written to ``out_dir``."""
+def _as_path(predictions: Any, out_dir: Path, name: str) -> Path:
+    """A predictions file: a path as it is, a table (Arrow or pandas) written to ``out_dir``.
+
+    A table's file is ``inputs/<content hash>/<name>.parquet``: the method takes the file's
+    name when the table has no ``method`` column, as for any file.
+    """
     if isinstance(predictions, str | Path):
         return Path(predictions)
     import pyarrow as pa
@@ -28,11 +32,7 @@ def _as_path(predictions: Any, out_dir: Path, index: int) -> Path:
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     data = sink.getvalue().to_pybytes()
-    path = (
-        out_dir
-        / INPUTS_DIR
-        / f"predictions-{index}-{hashlib.sha256(data).hexdigest()[:16]}.parquet"
-    )
+    path = out_dir / INPUTS_DIR / hashlib.sha256(data).hexdigest()[:16] / f"{name}.parquet"
     if not path.is_file():
         with atomic_path(path) as tmp:
             tmp.write_bytes(data)
@@ -69,15 +69,11 @@ def evaluate(
         if not isinstance(predictions, Sequence) or isinstance(predictions, str | Path)
         else list(predictions)
     )
-    paths = [str(_as_path(p, out_dir, i).resolve()) for i, p in enumerate(given)]
+    names = ["predictions"] if len(given) == 1 else [f"predictions_{i}" for i in range(len(given))]
+    paths = [
+        str(_as_path(p, out_dir, name).resolve()) for p, name in zip(given, names, strict=True)
+    ]
     section: dict[str, Any] = {"predictions": paths, "objects": str(Path(objects).resolve())}
-    if methods is None and not all(isinstance(p, str | Path) for p in given):
-        # a table has no file name: "predictions" (or "predictions_<i>"), not its hash
-        methods = [
-            Path(p).stem if isinstance(p, str | Path) else
-            ("predictions" if len(given) == 1 else f"predictions_{i}")
-            for i, p in enumerate(given)
-        ]  # fmt: skip
     if methods is not None:
         section["methods"] = list(methods)
     section.update(settings)

@@ -323,3 +323,37 @@ def test_unreadable_or_empty_predictions_are_one_clear_error(release, successes,
     empty = _write(successes.slice(0, 0).select(SUCCESS_COLUMNS), tmp_path / "empty.parquet")
     with pytest.raises(PredictionsError, match="no rows"):
         graspdata.evaluate(empty, release, tmp_path / "b")
+
+
+def test_files_of_one_name_are_not_merged_into_one_method(release, successes, tmp_path):
+    table = successes.slice(0, 2).select(SUCCESS_COLUMNS)
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    first = _write(table, tmp_path / "a" / "preds.parquet")
+    second = _write(table, tmp_path / "b" / "preds.parquet")
+    with pytest.raises(PredictionsError, match="would all be called 'preds'; name each"):
+        graspdata.evaluate([first, second], release, tmp_path / "o")
+    named = graspdata.evaluate([first, second], release, tmp_path / "o", methods=["a", "b"])
+    assert named.methods == ["a", "b"]
+
+
+def test_a_given_method_name_wins_over_the_method_column(release, successes, tmp_path):
+    table = successes.slice(0, 2).select(SUCCESS_COLUMNS)
+    table = table.append_column("method", pa.array(["cvae"] * 2))
+    path = _write(table, tmp_path / "p.parquet")
+    assert graspdata.evaluate(path, release, tmp_path / "o").methods == ["cvae"]
+    assert graspdata.evaluate(path, release, tmp_path / "n", methods=["mine"]).methods == ["mine"]
+    as_table = graspdata.evaluate(table, release, tmp_path / "t")  # a table keeps its column
+    assert as_table.methods == ["cvae"]
+
+
+def test_a_folder_whose_parts_disagree_on_grasp_index_is_one_clear_error(
+    release, successes, tmp_path
+):
+    table = successes.slice(0, 4).select(SUCCESS_COLUMNS)
+    folder = tmp_path / "parts"
+    folder.mkdir()
+    _write(table.slice(0, 2).append_column("grasp_index", pa.array([0, 1])), folder / "0.parquet")
+    _write(table.slice(2, 2), folder / "1.parquet")
+    with pytest.raises(PredictionsError, match="1.parquet has no grasp_index column but other"):
+        graspdata.evaluate(folder, release, tmp_path / "o")
