@@ -25,7 +25,7 @@ from graspdata.checks.assets import check_data_card
 from graspdata.checks.report import CheckReport
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.paths import path_problem
-from graspdata.release.split import expected_counts
+from graspdata.release.split import split_counts
 from graspdata.schemas import table_problems
 from graspdata.tactile import layout
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
@@ -136,15 +136,19 @@ def _check_split(
     fractions = (1 - test, Fraction(0), test)
     for object_id in manifest.objects:
         chosen = [r for r in rows if r["object_id"] == object_id]
-        n_ok = sum(r["success"] for r in chosen)
-        train, _, n_test = expected_counts(n_ok, len(chosen) - n_ok, fractions, stratified=True)
-        found = (
-            sum(r["split"] == "train" for r in chosen),
-            sum(r["split"] == "test" for r in chosen),
-        )
-        if found != (train, n_test):
-            message = f"train/test = {found[0]}/{found[1]}, the rule gives {train}/{n_test}"
-            report.add("split", layout.TRIALS_TABLE, message, object_id)
+        for success in (True, False):  # stratified: each label is split by the rule
+            labelled = [r for r in chosen if r["success"] is success]
+            train, _, n_test = split_counts(len(labelled), fractions)
+            found = (
+                sum(r["split"] == "train" for r in labelled),
+                sum(r["split"] == "test" for r in labelled),
+            )
+            if found != (train, n_test):
+                kind = "successes" if success else "failures"
+                message = (
+                    f"{kind}: train/test = {found[0]}/{found[1]}, the rule gives {train}/{n_test}"
+                )
+                report.add("split", layout.TRIALS_TABLE, message, object_id)
 
 
 def _expected_shapes(
@@ -250,11 +254,34 @@ def _check_trial(
         report.add(
             "labels", layout.TRIALS_TABLE, f"{where}: the slip onset does not precede the drop"
         )
-    reason = row["failure_reason"]
-    if reason == "dropped_during_hold" and drop_s is not None and drop_s <= lift_end:
-        report.add(
-            "labels", layout.TRIALS_TABLE, f"{where}: dropped_during_hold but dropped in the lift"
-        )
+    first_slip = np.flatnonzero(after & (slip > protocol["slip_threshold_m"]))
+    if onset is None and first_slip.size:  # the onset may come earlier (a turn), never be lost
+        report.add("labels", file, f"{where}: no slip_onset_s, but slip_m crossed the threshold")
+    rise = np.asarray(arrays["object_rise_m"][index], dtype=np.float64)
+    _check_summaries(row, slip[after], rise, file, report)
+    reason, wanted = row["failure_reason"], None
+    if drop_s is not None and reason != "sim_unstable":  # the trial's rule, from its arrays
+        if np.nanmax(rise[after]) < protocol["lifted_min_m"]:
+            wanted = "not_lifted"
+        else:
+            wanted = "dropped_during_lift" if drop_s <= lift_end else "dropped_during_hold"
+    if wanted is not None and reason != wanted:
+        message = f"{where}: failure_reason {reason} but slip_m and object_rise_m say {wanted}"
+        report.add("labels", layout.TRIALS_TABLE, message)
+
+
+def _check_summaries(
+    row: dict[str, Any], slip: np.ndarray, rise: np.ndarray, file: str, report: CheckReport
+) -> None:
+    """The table's per-trial figures are those of the stored sequences (float32 values)."""
+    for column, value in (("max_slip_m", np.nanmax(slip)), ("final_rise_m", rise[-1])):
+        if row.get(column) is not None and abs(row[column] - float(value)) > 1e-6:
+            report.add(
+                "labels",
+                file,
+                f"{row['trial_id']}: {column} {row[column]:.6g} but the sequence gives "
+                f"{float(value):.6g}",
+            )
 
 
 def _check_assets(root: Path, manifest: TactileManifest, report: CheckReport) -> None:

@@ -34,7 +34,8 @@ from graspdata.tactile.taxels import TaxelLayout, add_taxels, taxel_sensor_name
 TABLE_GEOM = "table"
 TABLE_HALF_SIZE_M = (0.3, 0.3, 0.01)  # seed 002: a 600 mm × 600 mm table
 # Camera placement (choices, like the seed's RealSense SR300s on either side of the table):
-# 0.55 m from the object, 0.25 m up, a 45° vertical field of view.
+# 0.55 m from the table centre horizontally, 0.30 m above the table (0.63 m in a straight
+# line), aimed 0.08 m above the table centre, a 45° vertical field of view.
 CAMERA_POSITIONS_M = {"front": (0.55, 0.0, 0.30), "lateral": (0.0, 0.55, 0.30)}
 CAMERA_TARGET_M = (0.0, 0.0, 0.08)
 CAMERA_FOVY_DEG = 45.0

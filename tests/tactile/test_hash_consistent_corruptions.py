@@ -7,8 +7,10 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+import zarr
 
 from graspdata.checks import check_release
 from graspdata.release.manifest import list_files, manifest_bytes
@@ -52,6 +54,66 @@ def _flip(values: list) -> None:
     values[0] = not values[0]
 
 
+def _trials_table(edit: Callable[[list[dict]], None]) -> Callable[[Path], None]:
+    """Edit the rows of trials.parquet (as dicts), then rehash."""
+
+    def corrupt(root: Path) -> None:
+        from graspdata.tactile import layout
+
+        path = root / layout.TRIALS_TABLE
+        table = pq.read_table(path)
+        rows = table.to_pylist()
+        edit(rows)
+        pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), path)
+        _rehash_tactile(root)
+
+    return corrupt
+
+
+def _swap_split_across_labels(rows: list[dict]) -> None:
+    """A train success and a test failure of one object trade splits: totals unchanged."""
+    for success in rows:
+        failure = next(
+            (
+                r
+                for r in rows
+                if r["object_id"] == success["object_id"] and not r["success"]
+                and r["split"] == "test"
+            ),
+            None,
+        )  # fmt: skip
+        if success["success"] and success["split"] == "train" and failure is not None:
+            success["split"], failure["split"] = "test", "train"
+            return
+    raise AssertionError("the fixture has no object with a train success and a test failure")
+
+
+def _drop_an_onset(rows: list[dict]) -> None:
+    """A success that slipped past the threshold (and held) loses its onset."""
+    next(r for r in rows if r["success"] and r["slip_onset_s"] is not None)["slip_onset_s"] = None
+
+
+def _other_reason(rows: list[dict]) -> None:
+    row = next(
+        r for r in rows if r["failure_reason"] in ("dropped_during_lift", "dropped_during_hold")
+    )
+    row["failure_reason"] = "not_lifted"
+
+
+def _zero_the_end_of_a_success(root: Path) -> None:
+    """A success's sequences zeroed from the middle on, as a truncated recording leaves."""
+    from graspdata.tactile import layout
+
+    rows = pq.read_table(root / layout.TRIALS_TABLE).to_pylist()
+    index = next(r["row"] for r in rows if r["success"])
+    group = zarr.open_group(root / layout.TRIALS_ZARR, mode="r+")
+    for name in ("tactile", "slip_m", "object_rise_m"):
+        values = group[name][index]
+        values[len(values) // 2 :] = 0
+        group[name][index] = values
+    _rehash_tactile(root)
+
+
 # (kind, corruption, check that must fail, words its message must hold)
 TACTILE_CASES = [
     (
@@ -66,6 +128,15 @@ TACTILE_CASES = [
         "counts",
         "manifest.json: counts.trials_per_split.test != ",
     ),
+    (
+        "a split that is not stratified",
+        _trials_table(_swap_split_across_labels),
+        "split",
+        "successes",
+    ),
+    ("a slip onset deleted", _trials_table(_drop_an_onset), "labels", "slip"),
+    ("a wrong failure reason", _trials_table(_other_reason), "labels", "failure_reason not_lifted"),
+    ("a truncated recording", _zero_the_end_of_a_success, "labels", "final_rise_m"),
 ]
 
 
