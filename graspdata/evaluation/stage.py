@@ -74,25 +74,31 @@ def rule_for(settings: EvaluateStageConfig, params: SimParams) -> PregraspRule:
 
 
 def _method_names(settings: EvaluateStageConfig) -> list[tuple[Path, str, bool]]:
-    """(file, method name, whether the user named it) of each predictions file.
-
-    An unnamed file is called after its file name; two such files of one name would be
-    merged into one method without a word (``runs/a/preds.parquet``, ``runs/b/...``).
-    """
+    """(file, method name, whether the user named it) of each predictions file."""
     if settings.methods is not None:
         return [
             (Path(p), m, True) for p, m in zip(settings.predictions, settings.methods, strict=True)
         ]
-    named = [(Path(p), Path(p).stem, False) for p in settings.predictions]
-    stems = [name for _, name, _ in named]
-    clash = next((name for name in stems if stems.count(name) > 1), None)
+    return [(Path(p), Path(p).stem, False) for p in settings.predictions]
+
+
+def _refuse_merged_names(tables: list[PredictionSet], settings: EvaluateStageConfig) -> None:
+    """Unnamed files called after one file name would be merged into one method unseen
+    (``runs/a/preds.parquet``, ``runs/b/preds.parquet``); files with a ``method`` column
+    name their own rows."""
+    unnamed = [
+        (path, table.method)
+        for path, table in zip(settings.predictions, tables, strict=True)
+        if not table.named and "method" not in table.table.column_names
+    ]
+    names = [name for _, name in unnamed]
+    clash = next((name for name in names if names.count(name) > 1), None)
     if clash is not None:
-        files = ", ".join(str(p) for p, name, _ in named if name == clash)
+        files = ", ".join(str(path) for path, name in unnamed if name == clash)
         raise preds.PredictionsError(
             f"{files}: these predictions files would all be called {clash!r}; name each "
             "with --method (or [evaluate] methods) to compare them"
         )
-    return named
 
 
 def run_evaluation(
@@ -108,6 +114,7 @@ def run_evaluation(
         PredictionSet(preds.read_predictions(path), name, named)
         for path, name, named in _method_names(settings)
     ]
+    _refuse_merged_names(tables, settings)
     rule = rule_for(settings, source.params)
     plan = plan_evaluation(tables, source, out_dir, rule, settings.penetration)
     tasks, failures = run_planned(plan, executor, show_progress)

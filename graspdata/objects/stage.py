@@ -209,8 +209,9 @@ def _line(summary: ObjectStageSummary, seconds: float) -> StageLine:
 def _status(ctx: StatusContext) -> StageStatus:
     """The table's state, or how far a build got when configured objects are not in it."""
     status = objects_status(ctx.workdir, ctx.run)
-    if ctx.config.objects is None:
-        return status
+    finished = "objects" in ctx.run.stages_ended and not ctx.run.interrupted_in("objects")
+    if ctx.config.objects is None or (finished and status.state != "pending"):
+        return status  # the table is the finished stage's output: no need to enumerate
     try:
         wanted = [s.object_id for s in enumerate_sets(ctx.config.objects, ctx.config.pipeline.seed)]
     except (OSError, ValueError):  # the run itself reports a config it cannot enumerate

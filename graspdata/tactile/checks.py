@@ -264,7 +264,8 @@ def _check_trial(
         if np.nanmax(rise[after]) < protocol["lifted_min_m"]:
             wanted = "not_lifted"
         else:
-            wanted = "dropped_during_lift" if drop_s <= lift_end else "dropped_during_hold"
+            in_lift = drop_s <= lift_end + _TIME_TOLERANCE_S  # the trial's rule is by sample
+            wanted = "dropped_during_lift" if in_lift else "dropped_during_hold"
     if wanted is not None and reason != wanted:
         message = f"{where}: failure_reason {reason} but slip_m and object_rise_m say {wanted}"
         report.add("labels", layout.TRIALS_TABLE, message)

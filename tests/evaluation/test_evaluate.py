@@ -357,3 +357,14 @@ def test_a_folder_whose_parts_disagree_on_grasp_index_is_one_clear_error(
     _write(table.slice(2, 2), folder / "1.parquet")
     with pytest.raises(PredictionsError, match="1.parquet has no grasp_index column but other"):
         graspdata.evaluate(folder, release, tmp_path / "o")
+
+
+def test_files_of_one_name_with_method_columns_name_their_own_rows(release, successes, tmp_path):
+    table = successes.slice(0, 2).select(SUCCESS_COLUMNS)
+    paths = []
+    for method in ("cvae", "diffusion"):
+        (tmp_path / method).mkdir()
+        with_method = table.append_column("method", pa.array([method] * 2))
+        paths.append(_write(with_method, tmp_path / method / "preds.parquet"))
+    report = graspdata.evaluate(paths, release, tmp_path / "o")
+    assert report.methods == ["cvae", "diffusion"]

@@ -71,3 +71,15 @@ def test_status_names_the_run_that_holds_the_lock(work):
     with workdir_lock(work):
         assert lock_holder(work) == f"pid {os.getpid()}"
     assert lock_holder(work) is None
+
+
+def test_a_run_starting_during_a_status_probe_still_gets_the_lock(work):
+    import fcntl
+    import threading
+
+    assert lock_holder(tmp_missing := work / "nowhere") is None and not tmp_missing.exists()
+    with open(work / ".graspdata.lock", "a+") as probe:  # what lock_holder holds an instant
+        fcntl.flock(probe, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        threading.Timer(0.02, fcntl.flock, (probe, fcntl.LOCK_UN)).start()
+        with workdir_lock(work):
+            assert lock_holder(work) == f"pid {os.getpid()}"
