@@ -114,9 +114,9 @@ def check_assets(
                     message = f"references {name}, which is missing"
                     report.add("assets", f"{where}/{layout.MJCF_FILE}", message, object_id)
             if all((folder / name).is_file() for name in referenced):
-                _check_object_model(folder / layout.MJCF_FILE, where, object_id, report)
+                check_object_model(folder / layout.MJCF_FILE, where, object_id, report)
         if (folder / layout.MESH_FILE).is_file():
-            _check_object_mesh(folder / layout.MESH_FILE, where, object_id, report)
+            check_object_mesh(folder / layout.MESH_FILE, where, object_id, report)
     if meshes.is_dir():
         for folder in sorted(p for p in meshes.iterdir() if p.name not in kept):
             report.add("assets", f"{layout.MESHES_DIR}/{folder.name}", "not a kept object")
@@ -144,8 +144,9 @@ def check_assets(
     _check_hand_limits(model, hand, report)
 
 
-def _check_object_model(mjcf: Path, where: str, object_id: str, report: CheckReport) -> None:
-    """MuJoCo compiles the object with its hulls, as replay and evaluation will."""
+def check_object_model(mjcf: Path, where: str, object_id: str, report: CheckReport) -> None:
+    """MuJoCo compiles the object with its hulls, as replay and evaluation will (every
+    release kind that ships object folders checks them with this)."""
     import mujoco
 
     try:
@@ -155,7 +156,7 @@ def _check_object_model(mjcf: Path, where: str, object_id: str, report: CheckRep
         report.add("assets", f"{where}/{mjcf.name}", message, object_id=object_id)
 
 
-def _check_object_mesh(mesh_path: Path, where: str, object_id: str, report: CheckReport) -> None:
+def check_object_mesh(mesh_path: Path, where: str, object_id: str, report: CheckReport) -> None:
     """The visual mesh is a closed surface (penetration depth and volume are measured in it)."""
     import trimesh
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 
-from graspdata.checks.assets import check_data_card
+from graspdata.checks.assets import check_data_card, check_object_mesh, check_object_model
 from graspdata.checks.report import CheckReport
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.paths import path_problem
@@ -294,11 +294,9 @@ def _check_assets(root: Path, manifest: TactileManifest, report: CheckReport) ->
             if not (root / folder / name).is_file():
                 report.add("assets", f"{folder}/{name}", "missing", object_id)
         if (root / folder / layout.MJCF_FILE).is_file():
-            try:
-                mujoco.MjModel.from_xml_path(str(root / folder / layout.MJCF_FILE))
-            except ValueError as error:
-                message = f"MuJoCo cannot load it: {str(error).splitlines()[0]}"
-                report.add("assets", f"{folder}/{layout.MJCF_FILE}", message, object_id)
+            check_object_model(root / folder / layout.MJCF_FILE, folder, object_id, report)
+        if (root / folder / layout.MESH_FILE).is_file():
+            check_object_mesh(root / folder / layout.MESH_FILE, folder, object_id, report)
     for key in ("mjcf", "tactile_mjcf"):
         file = getattr(manifest.hand, key)
         problem = path_problem(root, file)

@@ -77,7 +77,8 @@ def test_a_run_starting_during_a_status_probe_still_gets_the_lock(work):
     import fcntl
     import threading
 
-    assert lock_holder(tmp_missing := work / "nowhere") is None and not tmp_missing.exists()
+    nowhere = work / "nowhere"
+    assert lock_holder(nowhere) is None and not nowhere.exists()  # nothing to read: no holder
     with open(work / ".graspdata.lock", "a+") as probe:  # what lock_holder holds an instant
         fcntl.flock(probe, fcntl.LOCK_SH | fcntl.LOCK_NB)
         threading.Timer(0.02, fcntl.flock, (probe, fcntl.LOCK_UN)).start()

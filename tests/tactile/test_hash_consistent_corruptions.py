@@ -114,6 +114,12 @@ def _zero_the_end_of_a_success(root: Path) -> None:
     _rehash_tactile(root)
 
 
+def _truncate_a_mesh(root: Path) -> None:
+    mesh = sorted((root / "meshes").glob("*/mesh.obj"))[0]
+    mesh.write_bytes(mesh.read_bytes()[:200])
+    _rehash_tactile(root)
+
+
 # (kind, corruption, check that must fail, words its message must hold)
 TACTILE_CASES = [
     (
@@ -137,6 +143,7 @@ TACTILE_CASES = [
     ("a slip onset deleted", _trials_table(_drop_an_onset), "labels", "slip"),
     ("a wrong failure reason", _trials_table(_other_reason), "labels", "failure_reason not_lifted"),
     ("a truncated recording", _zero_the_end_of_a_success, "labels", "final_rise_m"),
+    ("a truncated visual mesh", _truncate_a_mesh, "assets", "mesh.obj"),
 ]
 
 
