@@ -13,9 +13,10 @@ fixture, not data). Then streams its train split with batch 512 and times, per r
   (each experience's train row group, a group of consecutive experiences per call);
 - ``batched``: batched mode, clouds per batch (the headline ``samples_per_s``);
   ``batched_1_worker`` / ``batched_2_workers`` the same through
-  ``StreamLoader(num_workers=...)``, a fresh loader per epoch (worker start included);
-  ``batched_2_workers_persistent`` one loader with ``persistent_workers=True``, timed
-  on its epochs after the first; ``batched_stacked_clouds`` with one cloud per sample;
+  ``StreamLoader(num_workers=..., persistent_workers=False)``, a fresh loader per epoch
+  (worker start included); ``batched_2_workers_persistent`` one loader with the default
+  persistent workers, reused over epochs as a trainer does, timed on its epochs after
+  the first; ``batched_stacked_clouds`` with one cloud per sample;
   ``batched_augmented`` / ``batched_stacked_augmented`` with seed 000's augmentation;
 - ``per_sample``: per-sample mode collated by ``collate_grasps`` (0 and 2 workers);
 - ``..._step``: the same with a simulated training step of ``--step-ms`` per batch
@@ -157,7 +158,9 @@ def configurations(path: Path, cap: int, step_s: float) -> dict[str, Callable[[]
     ) -> Callable[[], int]:
         def run() -> int:
             stream = ExperienceStream(release, batch_size=BATCH, **options)
-            loader = stream if workers == 0 else StreamLoader(stream, num_workers=workers)
+            if workers == 0:
+                return count(stream, cap if capped else None, step_s if step else 0.0)
+            loader = StreamLoader(stream, num_workers=workers, persistent_workers=False)
             return count(loader, cap if capped else None, step_s if step else 0.0)
 
         return run
@@ -166,7 +169,7 @@ def configurations(path: Path, cap: int, step_s: float) -> dict[str, Callable[[]
         def run() -> int:
             if step not in persistent:  # its first epoch starts the workers, untimed
                 stream = ExperienceStream(release, batch_size=BATCH)
-                persistent[step] = StreamLoader(stream, num_workers=2, persistent_workers=True)
+                persistent[step] = StreamLoader(stream, num_workers=2)  # persistent: the default
                 count(persistent[step], None)
             loader = persistent[step]
             loader.stream.set_epoch(loader.stream.epoch + 1)
@@ -177,7 +180,8 @@ def configurations(path: Path, cap: int, step_s: float) -> dict[str, Callable[[]
     def per_sample(workers: int) -> Callable[[], int]:
         def run() -> int:
             stream = ExperienceStream(release, loader_batch_size=BATCH)
-            return count(StreamLoader(stream, num_workers=workers), cap)
+            loader = StreamLoader(stream, num_workers=workers, persistent_workers=False)
+            return count(loader, cap)
 
         return run
 

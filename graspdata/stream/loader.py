@@ -17,10 +17,11 @@ DataLoader's pin thread does the copy, into page-locked memory. Workers started 
 next iteration of the process reuses once an epoch ended cleanly. ``prefetch_factor``
 counts batches per worker, as in a plain DataLoader, rounded up to whole transfers.
 
-With ``persistent_workers=True`` the workers outlive the epoch: the stream then keeps
-its epoch and resume point in shared memory (``share_progress``), so ``set_epoch`` and
-``load_state_dict`` reach the workers' copies, and each epoch is exact-once and
-resumable as without them.
+With workers, ``persistent_workers`` defaults to True (a plain DataLoader's default is
+False): the workers outlive the epoch, and the stream keeps its epoch and resume point in
+shared memory (``share_progress``), so ``set_epoch`` and ``load_state_dict`` reach the
+workers' copies, and each epoch is exact-once and resumable as with fresh workers.
+``persistent_workers=False`` starts them afresh every epoch, as a DataLoader does.
 """
 
 from __future__ import annotations
@@ -85,6 +86,11 @@ class StreamLoader(DataLoader):
                 raise ValueError(f"{fixed} is set by the stream, not the loader")
         if batches_per_transfer is not None and batches_per_transfer < 1:
             raise ValueError(f"batches_per_transfer must be >= 1, got {batches_per_transfer}")
+        if num_workers > 0:
+            # Unlike DataLoader's (False), the default keeps the workers over epochs: their
+            # epoch and resume point follow the stream through shared memory, so a restart
+            # refreshes nothing and costs each epoch the workers' start (docs/benchmarks.md).
+            kwargs.setdefault("persistent_workers", True)
         if kwargs.get("persistent_workers") and num_workers > 0:
             stream.share_progress()  # before the workers copy the stream
         in_workers = num_workers > 0

@@ -117,16 +117,18 @@ def test_workers_yield_every_sample_once_in_the_single_process_order(release, ba
     options = {"batch_size": 6} if batched else {"loader_batch_size": 6}
     single_batches = list(StreamLoader(ExperienceStream(release, seed=2, **options)))
     single = ids_of(single_batches)
-    for workers, per_transfer in ((1, 3), (2, None), (2, 1), (2, 3), (3, 2)):
+    cases = ((1, 3, False), (2, None, True), (2, None, False), (2, 1, True), (2, 3, False))
+    for workers, per_transfer, persistent in (*cases, (3, 2, True)):
         if per_transfer is not None and not batched:
             continue
         loader = StreamLoader(
             ExperienceStream(release, seed=2, **options),
             num_workers=workers,
             batches_per_transfer=per_transfer,
+            persistent_workers=persistent,
         )
         batches = list(loader)  # all held at once: a reused slot must not change any
-        assert ids_of(batches) == single, (workers, per_transfer)
+        assert ids_of(batches) == single, (workers, per_transfer, persistent)
         assert [len(b["experience"]) for b in batches] == [
             len(b["experience"]) for b in single_batches
         ]
@@ -305,9 +307,8 @@ def test_persistent_workers_follow_the_epochs_and_resume(release, per_transfer):
         reference_stream.set_epoch(epoch)
         return ids_of(reference_stream)
 
-    loader = StreamLoader(
-        stream(), num_workers=2, persistent_workers=True, batches_per_transfer=per_transfer
-    )
+    loader = StreamLoader(stream(), num_workers=2, batches_per_transfer=per_transfer)
+    assert loader.persistent_workers  # the default with workers, unlike DataLoader's
     for epoch in (0, 1, 2):
         loader.stream.set_epoch(epoch)
         assert ids_of(loader) == epoch_ids(epoch), epoch
@@ -383,7 +384,9 @@ def test_forked_workers_use_the_arena_and_a_clean_epoch_hands_it_on(release, mon
         assert ids_of(persistent) == ids_of(ExperienceStream(release, batch_size=5, epoch=epoch))
     assert persistent._channel is not None and persistent._channel.received == {}  # no names
 
-    fresh = StreamLoader(ExperienceStream(release, batch_size=5), num_workers=2)
+    fresh = StreamLoader(
+        ExperienceStream(release, batch_size=5), num_workers=2, persistent_workers=False
+    )
     for index, _ in enumerate(fresh):
         if index == 1:
             break  # abandoned: a worker may still be filling a slot
@@ -410,7 +413,10 @@ def test_workers_of_other_start_methods_name_their_slots(release, context):
 def test_a_newer_iteration_replaces_an_unfinished_one_and_keeps_its_channel(release, monkeypatch):
     monkeypatch.setattr(transfer, "_SPARE_REGIONS", [])
     loader = StreamLoader(
-        ExperienceStream(release, batch_size=5), num_workers=2, batches_per_transfer=1
+        ExperienceStream(release, batch_size=5),
+        num_workers=2,
+        batches_per_transfer=1,
+        persistent_workers=False,
     )
     want = ids_of(ExperienceStream(release, batch_size=5))
     first = iter(loader)
@@ -426,7 +432,10 @@ def test_a_newer_iteration_replaces_an_unfinished_one_and_keeps_its_channel(rele
 
 def test_a_forked_child_does_not_share_the_parents_spare_regions(release, monkeypatch):
     monkeypatch.setattr(transfer, "_SPARE_REGIONS", [])
-    list(StreamLoader(ExperienceStream(release, batch_size=5), num_workers=2))
+    fresh = StreamLoader(
+        ExperienceStream(release, batch_size=5), num_workers=2, persistent_workers=False
+    )
+    list(fresh)
     assert transfer._SPARE_REGIONS
     pid = os.fork()
     if pid == 0:  # the child: another trainer process started by fork
