@@ -114,6 +114,8 @@ GENERATED_SCHEMAS = {
     "cornell-manifest": "graspdata.cornell.release:CornellManifest",
     "cornell-benchmark": "graspdata.cornell.benchmark_manifest:BenchmarkManifest",
     "tactile-manifest": "graspdata.tactile.manifest_model:TactileManifest",
+    "hand": "graspdata.hands.metadata:HandMetadata",
+    "grasp-roles": "graspdata.hands.metadata:GraspRolesFile",
 }
 
 

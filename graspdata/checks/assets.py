@@ -142,6 +142,31 @@ def check_assets(
         message = f"root_body {hand.root_body!r} is not a body of the model"
         report.add("assets", hand.mjcf, message)
     _check_hand_limits(model, hand, report)
+    check_hand_folder(root, hand.mjcf, hand.name, hand.model_sha256, report)
+
+
+def check_hand_folder(
+    root: Path, mjcf: str, name: str, model_sha256: str, report: CheckReport
+) -> None:
+    """The release's hand folder loads as a hand, as replay and evaluation will load it:
+    ``hand.json`` and ``grasp_roles.json`` match their schemas and the MJCF, and it is
+    the manifest's hand (every release kind that ships a hand checks it with this)."""
+    from graspdata.hands.spec import HAND_METADATA_FILE, load_hand_spec
+
+    folder = (root / mjcf).parent
+    where = f"{Path(mjcf).parent.as_posix()}/{HAND_METADATA_FILE}"
+    try:
+        spec = load_hand_spec(folder)
+    except (ValueError, KeyError) as error:
+        message = str(error).replace(f"{folder}/", "").splitlines()[0]
+        report.add("assets", where, f"the hand folder does not load: {message}")
+        return
+    if (spec.name, spec.model_sha256) != (name, model_sha256):
+        message = (
+            f"hand {spec.name!r}, model sha256 {spec.model_sha256[:12]}…: the manifest "
+            f"names {name!r}, {model_sha256[:12]}…"
+        )
+        report.add("assets", where, message)
 
 
 def check_object_model(mjcf: Path, where: str, object_id: str, report: CheckReport) -> None:

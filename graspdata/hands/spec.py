@@ -10,14 +10,13 @@ cannot drift apart from what MuJoCo simulates.
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import mujoco
 import numpy as np
 
+from graspdata.hands.metadata import GraspRolesFile, HandMetadata, read_hand_file
 from graspdata.rotations import quat_to_matrix
 
 HAND_METADATA_FILE = "hand.json"
@@ -219,19 +218,19 @@ class HandSpec:
 def load_hand_spec(hand_dir: Path) -> HandSpec:
     """Build the ``HandSpec`` of the hand folder ``hand_dir`` (``hand.json`` + MJCF)."""
     metadata_path = Path(hand_dir) / HAND_METADATA_FILE
-    metadata = json.loads(metadata_path.read_text())
-    mjcf_path = Path(hand_dir) / metadata["mjcf"]
+    metadata, _ = read_hand_file(metadata_path, HandMetadata)
+    mjcf_path = Path(hand_dir) / metadata.mjcf
     model = mujoco.MjModel.from_xml_path(str(mjcf_path))
-    joint_names = tuple(metadata["joint_names"])
-    actuator_names = tuple(metadata["actuator_names"])
-    palm_pos, palm_quat = _palm_frame(model, metadata["palm_site"], metadata["root_body"])
+    joint_names = tuple(metadata.joint_names)
+    actuator_names = tuple(metadata.actuator_names)
+    palm_pos, palm_quat = _palm_frame(model, metadata.palm_site, metadata.root_body)
     palm_rotation = quat_to_matrix(palm_quat)
     return HandSpec(
-        name=metadata["name"],
-        version=metadata["version"],
+        name=metadata.name,
+        version=metadata.version,
         mjcf_path=mjcf_path,
         model_sha256=_files_sha256([metadata_path, mjcf_path]),
-        finger_names=tuple(metadata["fingers"]),
+        finger_names=tuple(metadata.fingers),
         joint_names=joint_names,
         joint_lower_rad=tuple(float(model.joint(n).range[0]) for n in joint_names),
         joint_upper_rad=tuple(float(model.joint(n).range[1]) for n in joint_names),
@@ -239,16 +238,16 @@ def load_hand_spec(hand_dir: Path) -> HandSpec:
         actuated_joint_names=tuple(_actuated_joint(model, n) for n in actuator_names),
         actuator_names=actuator_names,
         actuator_force_limits_nm=tuple(_force_limit(model, n) for n in actuator_names),
-        root_body=metadata["root_body"],
-        root_joint=metadata["root_joint"],
-        wrist_mocap_body=metadata["wrist_mocap_body"],
-        wrist_weld=metadata["wrist_weld"],
+        root_body=metadata.root_body,
+        root_joint=metadata.root_joint,
+        wrist_mocap_body=metadata.wrist_mocap_body,
+        wrist_weld=metadata.wrist_weld,
         palm_pos_m=palm_pos,
         palm_quat_wxyz=palm_quat,
         approach_axis=tuple(float(v) for v in palm_rotation[:, 2]),
         reference_axis=tuple(float(v) for v in palm_rotation[:, 0]),
-        finger_bodies=tuple((f, tuple(b)) for f, b in metadata["finger_bodies"].items()),
-        fingertip_sites=tuple(metadata["fingertip_sites"]),
+        finger_bodies=tuple((f, tuple(b)) for f, b in metadata.finger_bodies.items()),
+        fingertip_sites=tuple(metadata.fingertip_sites),
         grasp_roles=_load_grasp_roles(Path(hand_dir) / GRASP_ROLES_FILE),
     )
 
@@ -257,32 +256,23 @@ def _load_grasp_roles(path: Path) -> GraspRoles | None:
     """``grasp_roles.json`` of a hand folder, or None where the folder has none."""
     if not path.is_file():
         return None
-    raw = path.read_bytes()
-    try:
-        return _parse_grasp_roles(json.loads(raw), hashlib.sha256(raw).hexdigest())
-    except (KeyError, TypeError, ValueError, AttributeError) as error:
-        problem = f"{type(error).__name__}: {error}"
-        raise ValueError(f"{path}: not a grasp roles file ({problem})") from None
-
-
-def _parse_grasp_roles(data: dict[str, Any], sha256: str) -> GraspRoles:
-    """The roles of a parsed ``grasp_roles.json``; a missing key raises ``KeyError``."""
+    data, raw = read_hand_file(path, GraspRolesFile)
     joints = tuple(
         (
             finger,
             tuple(
-                (role, tuple(RoleJoint(str(j), float(s), float(e)) for j, s, e in entries))
+                (role, tuple(RoleJoint(j, s, e) for j, s, e in entries))
                 for role, entries in roles.items()
             ),
         )
-        for finger, roles in data["joints"].items()
+        for finger, roles in data.joints.items()
     )
     return GraspRoles(
-        thumb=data["thumb"],
-        fingers=tuple(data["fingers"]),
+        thumb=data.thumb,
+        fingers=tuple(data.fingers),
         joints=joints,
-        rest_fractions=tuple((j, float(f)) for j, f in data.get("rest_fractions", {}).items()),
-        sha256=sha256,
+        rest_fractions=tuple(data.rest_fractions.items()),
+        sha256=hashlib.sha256(raw).hexdigest(),
     )
 
 

@@ -21,7 +21,12 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 
-from graspdata.checks.assets import check_data_card, check_object_mesh, check_object_model
+from graspdata.checks.assets import (
+    check_data_card,
+    check_hand_folder,
+    check_object_mesh,
+    check_object_model,
+)
 from graspdata.checks.report import CheckReport
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.paths import path_problem
@@ -308,6 +313,8 @@ def _check_assets(root: Path, manifest: TactileManifest, report: CheckReport) ->
         except ValueError as error:
             report.add("assets", file, f"MuJoCo cannot load it: {str(error).splitlines()[0]}")
             continue
+        if key == "mjcf":
+            check_hand_folder(root, file, manifest.hand.name, manifest.hand.model_sha256, report)
         if key == "tactile_mjcf":
             sites = {model.site(i).name for i in range(model.nsite)}
             absent = [n for n in manifest.sensors.taxels.names if n not in sites]

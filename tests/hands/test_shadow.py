@@ -133,5 +133,5 @@ def test_a_malformed_roles_file_is_named_in_the_error(hand, tmp_path):
     folder = tmp_path / "shadow"
     shutil.copytree(hand.mjcf_path.parent, folder)
     (folder / GRASP_ROLES_FILE).write_text('{"thumb": "thumb", "joints": {}}')
-    with pytest.raises(ValueError, match=f"{GRASP_ROLES_FILE}: not a grasp roles file"):
+    with pytest.raises(ValueError, match=f"{GRASP_ROLES_FILE}: not a valid .*fingers: Field req"):
         load_hand_spec(folder)

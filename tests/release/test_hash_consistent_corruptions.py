@@ -8,6 +8,7 @@ here; the visual-tactile kind in ``tests/tactile/test_hash_consistent_corruption
 
 from __future__ import annotations
 
+import json
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -93,6 +94,19 @@ def _truncate_asset(name: str) -> Callable[[Path], None]:
     def corrupt(root: Path) -> None:
         path = sorted((root / "meshes" / OBJECT).glob(name))[0]
         path.write_bytes(path.read_bytes()[:100])
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _edit_hand_file(name: str, edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    """Change the shipped hand folder's JSON file ``name`` with ``edit``, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        path = root / "hand" / name
+        data = json.loads(path.read_text())
+        edit(data)
+        path.write_text(json.dumps(data))
         save_manifest(root, load_manifest(root))
 
     return corrupt
@@ -227,6 +241,30 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
     ("NaN in a cloud", _edit_cloud, "finite-values", "clouds.zarr", False),
     ("a truncated collision hull", _truncate_asset("hull_*.stl"), "assets", "cannot load", False),
     ("a truncated visual mesh", _truncate_asset("mesh.obj"), "assets", "mesh.obj", False),
+    (
+        "hand.json without its palm site",
+        _edit_hand_file("hand.json", lambda data: data.pop("palm_site")),
+        "assets",
+        "hand/hand.json: the hand folder does not load: hand.json: not a valid hand.json: "
+        "palm_site: Field required",
+        False,
+    ),
+    (
+        "grasp_roles.json with a role entry of two items",
+        _edit_hand_file(
+            "grasp_roles.json", lambda data: data["joints"]["index"]["spread"][0].pop()
+        ),
+        "assets",
+        "grasp_roles.json: joints.index.spread.0",
+        False,
+    ),
+    (
+        "hand.json of another version",
+        _edit_hand_file("hand.json", lambda data: data.update(version="9.9.9")),
+        "assets",
+        "the manifest names 'dlr_hit_2'",
+        False,
+    ),
 ]
 
 

@@ -121,6 +121,14 @@ def _truncate_a_mesh(root: Path) -> None:
 
 
 # (kind, corruption, check that must fail, words its message must hold)
+def _hand_without_fingers(root: Path) -> None:
+    path = root / "hand" / "hand.json"
+    metadata = json.loads(path.read_text())
+    del metadata["fingers"]
+    path.write_text(json.dumps(metadata))
+    _rehash_tactile(root)
+
+
 TACTILE_CASES = [
     (
         "a tactile trial's success label",
@@ -144,6 +152,7 @@ TACTILE_CASES = [
     ("a wrong failure reason", _trials_table(_other_reason), "labels", "failure_reason not_lifted"),
     ("a truncated recording", _zero_the_end_of_a_success, "labels", "final_rise_m"),
     ("a truncated visual mesh", _truncate_a_mesh, "assets", "mesh.obj"),
+    ("hand.json without its fingers", _hand_without_fingers, "assets", "fingers: Field required"),
 ]
 
 
