@@ -118,6 +118,7 @@ class StreamLoader(DataLoader):
             self._feeder.stop()
             self._feeder = None
         self.samples_consumed = self.stream.start_position
+        self.stream.publish_progress()  # this iteration's epoch and start, for kept workers
         if self.batches_per_transfer and (self._channel is None or not self.persistent_workers):
             self._channel = self._new_channel()  # for the workers about to start
         if self.num_workers > 0:  # parsed once here, not in every worker of every epoch
@@ -170,6 +171,7 @@ class StreamLoader(DataLoader):
         """Continue after the saved samples on the next iteration."""
         self.stream.load_state_dict(state)
         self.samples_consumed = self.stream.start_position
+        self.stream.publish_progress()  # this iteration's epoch and start, for kept workers
 
 
 _END = object()

@@ -204,20 +204,23 @@ class ExperienceStream(IterableDataset):
         self.epoch = epoch
         self._skip = 0
         self._consumed = 0
-        self._publish_progress()
 
     def share_progress(self) -> None:
         """Keep the epoch and resume point in shared memory, for persistent workers.
 
-        Their copies of the stream live across epochs; ``set_epoch`` and
-        ``load_state_dict`` write here, and every worker reads it when its next epoch
-        begins. Call before the workers start (``StreamLoader`` does).
+        Their copies of the stream live across epochs. ``publish_progress`` writes the
+        epoch and resume point there when an iteration starts (``StreamLoader`` does),
+        and every worker reads them when its part of that iteration begins; a
+        ``set_epoch`` or ``load_state_dict`` during an iteration is for the next one, as
+        a sampler's ``set_epoch`` is. Call before the workers start.
         """
         if self._progress is None:
             self._progress = torch.zeros(2, dtype=torch.int64).share_memory_()
-        self._publish_progress()
+        self.publish_progress()
 
-    def _publish_progress(self) -> None:
+    def publish_progress(self) -> None:
+        """Hand the epoch and resume point to persistent workers, for the iteration that
+        starts now (no-op without ``share_progress``)."""
         progress = getattr(self, "_progress", None)
         if progress is not None:
             progress[0], progress[1] = self.epoch, self._skip
@@ -263,7 +266,6 @@ class ExperienceStream(IterableDataset):
         if not 0 <= consumed <= length:
             raise ValueError(f"saved progress {consumed} outside this rank's {length} samples")
         self._skip = self._consumed = consumed
-        self._publish_progress()
 
     # -- iteration -------------------------------------------------------------------
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 import pyarrow.compute as pc
@@ -327,6 +328,34 @@ def test_persistent_workers_follow_the_epochs_and_resume(release, per_transfer):
     assert head + ids_of(resumed) == epoch_ids(3)
     loader.load_state_dict(state)  # the same persistent workers, sent back mid-epoch
     assert head + ids_of(loader) == epoch_ids(3)
+
+
+def _slow_second_worker(worker_id: int) -> None:
+    if worker_id == 1:
+        time.sleep(0.5)  # its part of the epoch starts after the trainer's set_epoch
+
+
+@pytest.mark.parametrize("persistent", [True, False])
+def test_set_epoch_during_an_iteration_is_for_the_next_one(release, persistent):
+    """As a sampler's set_epoch: a worker that starts late still yields this epoch."""
+
+    def epoch_ids(epoch: int) -> list[str]:
+        return ids_of(ExperienceStream(release, batch_size=5, seed=3, epoch=epoch))
+
+    loader = StreamLoader(
+        ExperienceStream(release, batch_size=5, seed=3),
+        num_workers=2,
+        batches_per_transfer=1,
+        persistent_workers=persistent,
+        worker_init_fn=_slow_second_worker,
+    )
+    got = []
+    for index, batch in enumerate(loader):
+        got += batch["grasp_id"].tolist()
+        if index == 0:
+            loader.stream.set_epoch(5)
+    assert got == epoch_ids(0)
+    assert ids_of(loader) == epoch_ids(5) != epoch_ids(0)
 
 
 def test_persistent_workers_of_two_ranks_share_each_epoch_exactly_once(release):
