@@ -34,6 +34,7 @@ the message, as numpy bytes.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import mmap
@@ -352,6 +353,21 @@ class PackedBatches:
         yield from batch_views(buffer, self.layouts)
 
 
+def _keep_descriptors_from_children() -> None:
+    """Mark this process's file descriptors (but stdio) not inherited by programs it starts.
+
+    Sharing by name starts ``torch_shm_manager`` from this worker. A worker started by
+    ``spawn`` or ``forkserver`` holds the write end of its exit sentinel as an inheritable
+    descriptor (multiprocessing passes it so), and a manager holding it too kept the
+    loader from seeing the worker exit: 5 s per worker at every shutdown.
+    """
+    for name in os.listdir("/proc/self/fd") if os.path.isdir("/proc/self/fd") else ():
+        descriptor = int(name)
+        if descriptor > 2:
+            with contextlib.suppress(OSError):
+                os.set_inheritable(descriptor, False)
+
+
 class _WorkerPool:
     """A worker's shared-memory buffers and which of them the trainer has handed back.
 
@@ -394,6 +410,7 @@ class _WorkerPool:
                 return self.token, slot, buffer, False
         # By name, not by file descriptor: a descriptor costs a socket round trip per
         # message. Only this worker process sends tensors.
+        _keep_descriptors_from_children()  # before torch starts its shm manager
         torch.multiprocessing.set_sharing_strategy("file_system")
         storage = torch.UntypedStorage._new_shared(nbytes + nbytes // 4)  # room to vary
         buffer = torch.empty(0, dtype=torch.uint8).set_(storage)

@@ -427,7 +427,12 @@ def test_forked_workers_use_the_arena_and_a_clean_epoch_hands_it_on(release, mon
 @pytest.mark.slow
 @pytest.mark.parametrize("context", ["spawn", "forkserver"])
 def test_workers_of_other_start_methods_name_their_slots(release, context):
-    """Without fork no arena is inherited: the workers' named slots carry the same samples."""
+    """Without fork no arena is inherited: the workers' named slots carry the same samples.
+
+    And the workers stop at once: torch's shm manager, started by a worker's first named
+    slot, held the worker's exit sentinel, so each worker's shutdown waited out 5 s.
+    """
+    start = time.perf_counter()
     loader = StreamLoader(
         ExperienceStream(release, batch_size=5, seed=3),
         num_workers=2,
@@ -437,6 +442,8 @@ def test_workers_of_other_start_methods_name_their_slots(release, context):
     assert ids_of(loader) == ids_of(ExperienceStream(release, batch_size=5, seed=3))
     assert loader._channel is not None and loader._channel.arena == [[], []]
     assert loader._channel.received  # the workers' slots arrived by name
+    del loader  # shuts its persistent workers down
+    assert time.perf_counter() - start < 10.0  # two workers' 5 s waits would exceed it
 
 
 def test_a_newer_iteration_replaces_an_unfinished_one_and_keeps_its_channel(release, monkeypatch):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 import pickle
 import time
 from multiprocessing.reduction import ForkingPickler
@@ -262,3 +263,15 @@ def test_mixed_dtypes_and_ranks_under_one_name_round_trip():
     fill(buffer, batches, layouts)
     for got, want in zip(batch_views(buffer, layouts), batches, strict=True):
         _assert_same(got, want)
+
+
+def test_a_worker_keeps_its_descriptors_from_the_programs_it_starts():
+    """A spawned worker's inheritable sentinel must not reach torch's shm manager."""
+    read_end, write_end = os.pipe()
+    try:
+        os.set_inheritable(write_end, True)  # as multiprocessing passes a spawned child's
+        transfer._keep_descriptors_from_children()
+        assert not os.get_inheritable(write_end)
+    finally:
+        os.close(read_end)
+        os.close(write_end)
