@@ -163,6 +163,30 @@ class StreamLoader(DataLoader):
         nbytes = self.batches_per_transfer * batch_bytes(self.stream)
         return TransferChannel(self.num_workers, self.prefetch_factor + 2, nbytes + nbytes // 4)
 
+    def close(self) -> None:
+        """Stop the workers this loader keeps between epochs, now.
+
+        A kept loader holds its workers (processes, memory, pipes) until it is dropped;
+        close the ones a trainer keeps but no longer iterates (one per experience, say).
+        Iterating a closed loader starts new workers.
+        """
+        if self._feeder is not None:
+            self._feeder.stop()
+            self._feeder = None
+        iterator, self._iterator = self._iterator, None
+        shutdown = getattr(iterator, "_shutdown_workers", None)
+        if shutdown is not None:
+            shutdown()
+        if self._channel is not None and iterator is not None:
+            self._channel.recycle()  # its workers are gone: its arena serves the next
+        self._channel = None
+
+    def __enter__(self) -> StreamLoader:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
     def state_dict(self) -> dict[str, Any]:
         """The stream's state with the samples this loader has handed out this epoch."""
         return self.stream.state_dict(samples_consumed=self.samples_consumed)

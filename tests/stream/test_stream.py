@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import time
 
@@ -328,6 +329,23 @@ def test_persistent_workers_follow_the_epochs_and_resume(release, per_transfer):
     assert head + ids_of(resumed) == epoch_ids(3)
     loader.load_state_dict(state)  # the same persistent workers, sent back mid-epoch
     assert head + ids_of(loader) == epoch_ids(3)
+
+
+def test_close_stops_the_kept_workers_and_a_later_iteration_starts_new_ones(release):
+    def workers() -> list[int]:
+        return [child.pid for child in multiprocessing.active_children()]
+
+    before = workers()
+    want = ids_of(ExperienceStream(release, batch_size=5))
+    with StreamLoader(ExperienceStream(release, batch_size=5), num_workers=2) as loader:
+        assert ids_of(loader) == want
+        kept = [pid for pid in workers() if pid not in before]
+        assert len(kept) == 2  # persistent: alive between epochs
+        loader.close()
+        assert not [pid for pid in workers() if pid in kept]
+        assert ids_of(loader) == want  # new workers
+        assert len([pid for pid in workers() if pid not in before]) == 2
+    assert workers() == before  # the with block closed it
 
 
 def _slow_second_worker(worker_id: int) -> None:
