@@ -130,6 +130,7 @@ class StreamLoader(DataLoader):
             items: Iterator[Any] = super().__iter__()  # starts the workers with a stream copy
         finally:
             self.stream._batches_per_transfer, self.stream._transfer = 0, None
+        workers = items if not self.persistent_workers else None  # this iteration's alone
         channel, feeder = self._channel, None  # this iteration's, whatever a later one sets
         pinning = self.pin_memory and torch.accelerator.is_available()
         if self.num_workers > 0 and not pinning:  # with pinning, the pin thread does this
@@ -149,6 +150,12 @@ class StreamLoader(DataLoader):
                 feeder.stop()
                 if self._feeder is feeder:
                     self._feeder = None
+            # Fresh workers stop with their iteration, however it ends: after a worker's
+            # error the trainer's traceback kept the iterator, and the next epoch's forks
+            # inherited it ("can only test a child process" at their exit, 10 s waits).
+            shutdown = getattr(workers, "_shutdown_workers", None)
+            if shutdown is not None:
+                shutdown()
 
     def _new_channel(self) -> TransferChannel:
         """A channel whose arena holds each worker's slots in flight, for forked workers.
@@ -195,7 +202,6 @@ class StreamLoader(DataLoader):
         """Continue after the saved samples on the next iteration."""
         self.stream.load_state_dict(state)
         self.samples_consumed = self.stream.start_position
-        self.stream.publish_progress()  # this iteration's epoch and start, for kept workers
 
 
 _END = object()

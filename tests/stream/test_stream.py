@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
 import time
+from pathlib import Path
 
 import numpy as np
 import pyarrow.compute as pc
@@ -17,6 +19,7 @@ from graspdata.stream import (
     StreamLoader,
     collate_grasps,
     collate_grasps_stacked_clouds,
+    open_release,
     transfer,
 )
 from graspdata.transforms import Augmentation
@@ -348,6 +351,30 @@ def test_close_stops_the_kept_workers_and_a_later_iteration_starts_new_ones(rele
     assert workers() == before  # the with block closed it
 
 
+def test_fresh_workers_stop_when_a_worker_fails(release_path, tmp_path):
+    """A kept traceback must not keep them: the next epoch's forks would inherit them."""
+    root = Path(shutil.copytree(release_path, tmp_path / "release"))
+    part = sorted((root / "grasps").glob("*.parquet"))[-1]
+    data = bytearray(part.read_bytes())
+    footer = int.from_bytes(data[-8:-4], "little") + 8
+    data[4 : len(data) - footer] = bytes(len(data) - footer - 4)  # pages gone, footer kept
+    part.write_bytes(bytes(data))
+    before = multiprocessing.active_children()
+    loader = StreamLoader(
+        ExperienceStream(open_release(root), batch_size=5),
+        num_workers=2,
+        persistent_workers=False,
+    )
+    errors = []
+    for _ in range(2):
+        try:
+            list(loader)
+        except OSError as error:
+            errors.append(error)  # held, as a trainer's handler may hold it
+        assert [c for c in multiprocessing.active_children() if c not in before] == []
+    assert len(errors) == 2
+
+
 def _slow_second_worker(worker_id: int) -> None:
     if worker_id == 1:
         time.sleep(0.5)  # its part of the epoch starts after the trainer's set_epoch
@@ -367,12 +394,17 @@ def test_set_epoch_during_an_iteration_is_for_the_next_one(release, persistent):
         persistent_workers=persistent,
         worker_init_fn=_slow_second_worker,
     )
-    got = []
-    for index, batch in enumerate(loader):
-        got += batch["grasp_id"].tolist()
-        if index == 0:
-            loader.stream.set_epoch(5)
-    assert got == epoch_ids(0)
+    state = {**loader.state_dict(), "samples_consumed": 40}
+    for change in (lambda: loader.stream.set_epoch(5), lambda: loader.load_state_dict(state)):
+        loader.stream.set_epoch(0)
+        got = []
+        for index, batch in enumerate(loader):
+            got += batch["grasp_id"].tolist()
+            if index == 0:
+                change()
+        assert got == epoch_ids(0)
+    assert ids_of(loader) == epoch_ids(0)[40:]  # the state's resume point, now
+    loader.stream.set_epoch(5)
     assert ids_of(loader) == epoch_ids(5) != epoch_ids(0)
 
 
