@@ -22,6 +22,19 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["RAY_AUTH_MODE"] = "disabled"
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """One xdist group per test folder (``--dist loadgroup`` in pyproject.toml).
+
+    A folder's session fixtures (a release, a workdir, a tactile set) then get built by
+    one test process, not by every process that draws one of its modules.
+    """
+    root = Path(__file__).parent
+    for item in items:
+        relative = Path(item.path).relative_to(root)
+        folder = relative.parts[0] if len(relative.parts) > 1 else relative.stem
+        item.add_marker(pytest.mark.xdist_group(folder))
+
+
 @pytest.fixture
 def fast_processing() -> ProcessingConfig:
     """Processing settings that keep coacd and sampling quick in tests."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -50,8 +51,13 @@ def test_trains_finetune_and_er_and_prints_the_metrics(release_path, capsys):
 
 @pytest.mark.slow
 def test_trains_on_the_quickstart_release(tmp_path):
-    # The quickstart's grasp stages only: its Cornell and tactile stages do not touch the grasp
-    # release, and CI's main job runs the whole quickstart after the tests anyway.
+    # CI builds the quickstart release in its main job and names it here, rather than build
+    # it twice; otherwise the quickstart's grasp stages only (its Cornell and tactile stages
+    # do not touch the grasp release).
+    built = os.environ.get("GRASPDATA_QUICKSTART_RELEASE")
+    if built:
+        _check(_example().main([built, "--experiences", "4", "--steps", "10"]), 4)
+        return
     config = tmp_path / "quickstart-grasps.toml"
     text = pipeline_path("quickstart").read_text()
     stages = 'stages = ["objects", "sample", "simulate", "filter", "split", "release"]'
