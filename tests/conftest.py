@@ -30,7 +30,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     """
     root = Path(__file__).parent
     for item in items:
-        relative = Path(item.path).relative_to(root)
+        path = Path(item.path)
+        if not path.is_relative_to(root):
+            continue  # a test file named from elsewhere: xdist groups it by itself
+        relative = path.relative_to(root)
         folder = relative.parts[0] if len(relative.parts) > 1 else relative.stem
         item.add_marker(pytest.mark.xdist_group(folder))
 

@@ -151,14 +151,18 @@ def check_hand_folder(
     """The release's hand folder loads as a hand, as replay and evaluation will load it:
     ``hand.json`` and ``grasp_roles.json`` match their schemas and the MJCF, and it is
     the manifest's hand (every release kind that ships a hand checks it with this)."""
-    from graspdata.hands.spec import HAND_METADATA_FILE, load_hand_spec
+    from graspdata.hands.spec import GRASP_ROLES_FILE, HAND_METADATA_FILE, load_hand_spec
 
     folder = (root / mjcf).parent
     where = f"{Path(mjcf).parent.as_posix()}/{HAND_METADATA_FILE}"
     try:
         spec = load_hand_spec(folder)
-    except (ValueError, KeyError) as error:
+    except (ValueError, KeyError, OSError) as error:
         message = str(error).replace(f"{folder}/", "").splitlines()[0]
+        if isinstance(error, OSError):
+            message = f"{type(error).__name__}: {error.strerror or error}"
+        if GRASP_ROLES_FILE in message and HAND_METADATA_FILE not in message:
+            where = f"{Path(mjcf).parent.as_posix()}/{GRASP_ROLES_FILE}"
         report.add("assets", where, f"the hand folder does not load: {message}")
         return
     if (spec.name, spec.model_sha256) != (name, model_sha256):

@@ -22,16 +22,18 @@ FileModel = TypeVar("FileModel", bound="_HandFile")
 class _HandFile(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
+    schema_url: str | None = Field(
+        None, alias="$schema", description="optional: the JSON Schema the file follows"
+    )
+
 
 class HandMetadata(_HandFile):
     """``hand.json``: the names and order of a hand's joints, actuators, digits and frames."""
 
-    name: str = Field(pattern=r"^[a-z0-9_]+$", description="the hand's registry name")
-    version: str = Field(
-        pattern=r"^\d+\.\d+\.\d+$", description="version of the hand folder (semver)"
-    )
+    name: Name = Field(description="the hand's name (the registry's, for a shipped hand)")
+    version: Name = Field(description="version of the hand folder")
     mjcf: str = Field(
-        pattern=r"^[^/\\]+\.xml$", description="the MJCF file's name, in the same folder"
+        pattern=r"\.xml$", description="the MJCF file, relative to the folder and inside it"
     )
     fingers: Names = Field(description="the digits, thumb included, in θ order")
     joint_names: Names = Field(description="every hinge of the hand: the order of θ")
@@ -50,6 +52,9 @@ class HandMetadata(_HandFile):
 
     @model_validator(mode="after")
     def _digits_agree(self) -> HandMetadata:
+        parts = self.mjcf.replace("\\", "/").split("/")
+        if self.mjcf.startswith("/") or ".." in parts:
+            raise ValueError(f"mjcf {self.mjcf!r} must name a file inside the hand folder")
         if sorted(self.finger_bodies) != sorted(self.fingers):
             raise ValueError(
                 f"finger_bodies names {sorted(self.finger_bodies)}, fingers {self.fingers}"
@@ -91,7 +96,7 @@ def read_hand_file(path: Path, model: type[FileModel]) -> tuple[FileModel, bytes
     """``path`` validated as ``model``, and its bytes; a mismatch is one ``ValueError``."""
     raw = Path(path).read_bytes()
     try:
-        return model.model_validate_json(raw), raw
+        return model.model_validate_json(raw.removeprefix(b"\xef\xbb\xbf")), raw
     except ValidationError as error:
         raise ValueError(f"{path}: not a valid {path.name}: {_problems(error)}") from None
 

@@ -34,7 +34,8 @@ def _edited_copy(tmp_path, edit):
         (lambda m: m.pop("palm_site"), "palm_site: Field required"),
         (lambda m: m.update(fingers="thumb"), "fingers: Input should be a valid array"),
         (lambda m: m.update(extra_key=1), "extra_key: Extra inputs are not permitted"),
-        (lambda m: m.update(mjcf="../elsewhere.xml"), "mjcf: String should match pattern"),
+        (lambda m: m.update(mjcf="../elsewhere.xml"), "must name a file inside the hand folder"),
+        (lambda m: m.update(mjcf="model.urdf"), "mjcf: String should match pattern"),
         (lambda m: m["finger_bodies"].pop("little"), "finger_bodies names"),
         (lambda m: m["fingertip_sites"].pop(), "one site per finger"),
         (lambda m: m["joint_names"].append("thumb_j0"), "joint_names repeats a name"),
@@ -57,3 +58,18 @@ def test_an_unchanged_copy_loads_as_the_shipped_hand(tmp_path):
         hand.actuated_joint_names,
     )
     assert copy.grasp_roles == hand.grasp_roles
+
+
+def test_a_schema_key_a_byte_order_mark_and_any_name_are_accepted(tmp_path):
+    def edit(metadata):
+        metadata.update({"$schema": "https://graspdata.dev/schemas/hand.schema.json"})
+        metadata.update(name="My-Hand", version="1.0")
+
+    folder = _edited_copy(tmp_path, edit)
+    roles = folder / GRASP_ROLES_FILE
+    roles.write_bytes(b"\xef\xbb\xbf" + roles.read_bytes())
+    hand = load_hand_spec(folder)
+    assert (hand.name, hand.version) == ("My-Hand", "1.0")
+    assert hand.grasp_roles == get_hand("dlr_hit_2").grasp_roles.__class__(
+        **{**vars(get_hand("dlr_hit_2").grasp_roles), "sha256": hand.grasp_roles.sha256}
+    )

@@ -99,14 +99,17 @@ def _truncate_asset(name: str) -> Callable[[Path], None]:
     return corrupt
 
 
-def _edit_hand_file(name: str, edit: Callable[[dict], None]) -> Callable[[Path], None]:
-    """Change the shipped hand folder's JSON file ``name`` with ``edit``, then rehash."""
+def _edit_hand_file(name: str, edit: Callable[[dict], None] | None) -> Callable[[Path], None]:
+    """Change (None: delete) the shipped hand folder's JSON file ``name``, then rehash."""
 
     def corrupt(root: Path) -> None:
         path = root / "hand" / name
-        data = json.loads(path.read_text())
-        edit(data)
-        path.write_text(json.dumps(data))
+        if edit is None:
+            path.unlink()
+        else:
+            data = json.loads(path.read_text())
+            edit(data)
+            path.write_text(json.dumps(data))
         save_manifest(root, load_manifest(root))
 
     return corrupt
@@ -256,6 +259,13 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         ),
         "assets",
         "grasp_roles.json: joints.index.spread.0",
+        False,
+    ),
+    (
+        "hand.json deleted",
+        _edit_hand_file("hand.json", None),
+        "assets",
+        "hand/hand.json: the hand folder does not load: FileNotFoundError",
         False,
     ),
     (
