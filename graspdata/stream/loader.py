@@ -88,8 +88,9 @@ class StreamLoader(DataLoader):
             raise ValueError(f"batches_per_transfer must be >= 1, got {batches_per_transfer}")
         if num_workers > 0:
             # Unlike DataLoader's (False), the default keeps the workers over epochs: their
-            # epoch and resume point follow the stream through shared memory, so a restart
-            # refreshes nothing and costs each epoch the workers' start (docs/benchmarks.md).
+            # epoch and resume point follow the stream through shared memory, a replaced
+            # setting restarts them (``__iter__``), and a restart every epoch would cost the
+            # workers' start each time (docs/benchmarks.md).
             kwargs.setdefault("persistent_workers", True)
         if kwargs.get("persistent_workers") and num_workers > 0:
             stream.share_progress()  # before the workers copy the stream
@@ -112,12 +113,18 @@ class StreamLoader(DataLoader):
         self.samples_consumed = 0
         self._channel: TransferChannel | None = None
         self._feeder: _Feeder | None = None
+        self._fresh_workers: Any = None  # a fresh iteration's DataLoader iterator
+        self._worker_settings: dict[str, Any] = {}
 
     def __iter__(self) -> Iterator[Any]:
         if self._feeder is not None:  # an earlier iteration left unfinished
             self._feeder.stop()
             self._feeder = None
         self.samples_consumed = self.stream.start_position
+        settings = _settings(self.stream)
+        if self._iterator is not None and not _same_settings(settings, self._worker_settings):
+            self.close()  # the kept workers copied the stream as it was: start new ones
+        self._worker_settings = settings
         self.stream.publish_progress()  # this iteration's epoch and start, for kept workers
         if self.batches_per_transfer and (self._channel is None or not self.persistent_workers):
             self._channel = self._new_channel()  # for the workers about to start
@@ -131,6 +138,7 @@ class StreamLoader(DataLoader):
         finally:
             self.stream._batches_per_transfer, self.stream._transfer = 0, None
         workers = items if not self.persistent_workers else None  # this iteration's alone
+        self._fresh_workers = workers
         channel, feeder = self._channel, None  # this iteration's, whatever a later one sets
         pinning = self.pin_memory and torch.accelerator.is_available()
         if self.num_workers > 0 and not pinning:  # with pinning, the pin thread does this
@@ -156,6 +164,8 @@ class StreamLoader(DataLoader):
             shutdown = getattr(workers, "_shutdown_workers", None)
             if shutdown is not None:
                 shutdown()
+            if self._fresh_workers is workers:
+                self._fresh_workers = None
 
     def _new_channel(self) -> TransferChannel:
         """A channel whose arena holds each worker's slots in flight, for forked workers.
@@ -178,12 +188,14 @@ class StreamLoader(DataLoader):
         Iterating a closed loader starts new workers.
         """
         if self._feeder is not None:
-            self._feeder.stop()
+            self._feeder.stop(_CLOSED)
             self._feeder = None
         iterator, self._iterator = self._iterator, None
-        shutdown = getattr(iterator, "_shutdown_workers", None)
-        if shutdown is not None:
-            shutdown()
+        for workers in (iterator, self._fresh_workers):
+            shutdown = getattr(workers, "_shutdown_workers", None)
+            if shutdown is not None:
+                shutdown()
+        self._fresh_workers = None
         if self._channel is not None and iterator is not None:
             self._channel.recycle()  # its workers are gone: its arena serves the next
         self._channel = None
@@ -206,6 +218,27 @@ class StreamLoader(DataLoader):
 
 _END = object()
 _REPLACED = "this StreamLoader iteration was replaced by a newer iteration of the same loader"
+_CLOSED = "this StreamLoader was closed during the iteration"
+
+
+def _settings(stream: ExperienceStream) -> dict[str, Any]:
+    """What a worker's copy of ``stream`` reads besides the epoch and the resume point."""
+    return {k: v for k, v in vars(stream).items() if not k.startswith("_") and k != "epoch"}
+
+
+def _same_settings(now: dict[str, Any], before: dict[str, Any]) -> bool:
+    """Every setting is the same object or equal (a comparison that fails counts as changed)."""
+    if now.keys() != before.keys():
+        return False
+    for key, value in now.items():
+        if value is before[key]:
+            continue
+        try:
+            if not bool(value == before[key]):
+                return False
+        except (TypeError, ValueError):  # e.g. arrays: no single truth value
+            return False
+    return True
 
 
 class _Feeder:
@@ -264,17 +297,17 @@ class _Feeder:
                 raise item.error
             yield item
 
-    def stop(self) -> None:
+    def stop(self, reason: str = _REPLACED) -> None:
         """Stop receiving (the iteration ended or was abandoned) and wait for the thread.
 
-        An iteration still waiting on it then fails instead of waiting for ever: that is
-        an earlier iteration of a loader that a newer one replaced.
+        An iteration still waiting on it then fails with ``reason`` instead of waiting
+        for ever: an earlier iteration that a newer one replaced, or a closed loader's.
         """
         self._stopping.set()
         self._thread.join()
         with self._arrived:
             self._ready.clear()
-            self._ready.append(_Failure(RuntimeError(_REPLACED)))
+            self._ready.append(_Failure(RuntimeError(reason)))
             self._arrived.notify()
 
 

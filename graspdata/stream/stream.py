@@ -309,16 +309,16 @@ class ExperienceStream(IterableDataset):
         indices = [e.index for e in self.experiences]
         return EpochOrder(indices, self.counts, self.seed, self.epoch, self.shuffle, self.iid)
 
-    def _rng(self, first_position: int) -> np.random.Generator | None:
+    def _rng(self, epoch: int, first_position: int) -> np.random.Generator | None:
         if self.augmentation is None:
             return None
-        return np.random.default_rng([self.seed, self.epoch, AUGMENTATION_KEY, first_position])
+        return np.random.default_rng([self.seed, epoch, AUGMENTATION_KEY, first_position])
 
     def _batches(self, chunks: list[list[tuple[int, int]]]) -> Iterator[dict[str, Any]]:
         """The batches of these blocks (this worker's, in order) as numpy arrays."""
         if not chunks:
             return
-        order = self._order()
+        order = self._order()  # this iteration's epoch: a set_epoch now is for the next
         reader = ExperienceReader(self.release, self.split, self.only_successful)
         if self.iid:
             gather: IIDGather | OrderedGather = IIDGather(reader, self.experiences, self.counts)
@@ -335,7 +335,7 @@ class ExperienceStream(IterableDataset):
                     object_ids,
                     self.clouds,
                     self.augmentation,
-                    self._rng(ranges[0][0]),
+                    self._rng(order.epoch, ranges[0][0]),
                 )
         finally:
             gather.close()

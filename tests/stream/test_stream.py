@@ -375,6 +375,37 @@ def test_fresh_workers_stop_when_a_worker_fails(release_path, tmp_path):
     assert len(errors) == 2
 
 
+def test_a_setting_changed_between_epochs_reaches_kept_workers(release):
+    augmentation = Augmentation()
+    loader = StreamLoader(
+        ExperienceStream(release, batch_size=5, augmentation=augmentation), num_workers=2
+    )
+    augmented = [b["points"].clone() for b in loader]
+    loader.stream.augmentation = None  # the workers' copies still had it
+    plain = [b["points"] for b in loader]
+    want = [b["points"] for b in ExperienceStream(release, batch_size=5)]
+    assert all(torch.equal(g, w) for g, w in zip(plain, want, strict=True))
+    assert not all(torch.equal(a, w) for a, w in zip(augmented, want, strict=True))
+    loader.close()
+
+
+@pytest.mark.parametrize("persistent", [True, False])
+def test_close_during_an_iteration_stops_its_workers_and_says_so(release, persistent):
+    before = multiprocessing.active_children()
+    loader = StreamLoader(
+        ExperienceStream(release, batch_size=5),
+        num_workers=2,
+        batches_per_transfer=1,
+        persistent_workers=persistent,
+    )
+    iteration = iter(loader)
+    next(iteration)
+    loader.close()
+    assert [c for c in multiprocessing.active_children() if c not in before] == []
+    with pytest.raises(RuntimeError, match="closed during the iteration"):
+        list(iteration)
+
+
 def _slow_second_worker(worker_id: int) -> None:
     if worker_id == 1:
         time.sleep(0.5)  # its part of the epoch starts after the trainer's set_epoch
