@@ -406,6 +406,20 @@ def test_close_during_an_iteration_stops_its_workers_and_says_so(release, persis
         list(iteration)
 
 
+def test_an_in_process_iteration_keeps_its_epochs_augmentation(release):
+    def stream() -> ExperienceStream:
+        return ExperienceStream(release, batch_size=5, augmentation=Augmentation())
+
+    want = [b["points"] for b in stream()]
+    changed = stream()
+    got = []
+    for index, batch in enumerate(changed):
+        got.append(batch["points"])
+        if index == 0:
+            changed.set_epoch(5)  # for the next iteration
+    assert all(torch.equal(g, w) for g, w in zip(got, want, strict=True))
+
+
 def _slow_second_worker(worker_id: int) -> None:
     if worker_id == 1:
         time.sleep(0.5)  # its part of the epoch starts after the trainer's set_epoch
