@@ -111,6 +111,7 @@ class StreamLoader(DataLoader):
         )
         self.stream = stream
         self.samples_consumed = 0
+        self._changes_seen = stream._changes  # the stream's set_epoch/load_state_dict count
         self._channel: TransferChannel | None = None
         self._feeder: _Feeder | None = None
         self._fresh_workers: Any = None  # a fresh iteration's DataLoader iterator
@@ -121,6 +122,7 @@ class StreamLoader(DataLoader):
             self._feeder.stop()
             self._feeder = None
         self.samples_consumed = self.stream.start_position
+        self._changes_seen = self.stream._changes
         settings = _settings(self.stream)
         if self._iterator is not None and not _same_settings(settings, self._worker_settings):
             self.close()  # the kept workers copied the stream as it was: start new ones
@@ -207,13 +209,19 @@ class StreamLoader(DataLoader):
         self.close()
 
     def state_dict(self) -> dict[str, Any]:
-        """The stream's state with the samples this loader has handed out this epoch."""
+        """Where the next iteration would resume.
+
+        The stream's state with the samples this loader has handed out this epoch; after
+        a ``set_epoch`` or ``load_state_dict`` since the iteration began (a change for the
+        next iteration), that new epoch and resume point.
+        """
+        if self.stream._changes != self._changes_seen:
+            return self.stream.state_dict(samples_consumed=self.stream.start_position)
         return self.stream.state_dict(samples_consumed=self.samples_consumed)
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Continue after the saved samples on the next iteration."""
         self.stream.load_state_dict(state)
-        self.samples_consumed = self.stream.start_position
 
 
 _END = object()

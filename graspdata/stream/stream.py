@@ -150,6 +150,7 @@ class ExperienceStream(IterableDataset):
         self.epoch = epoch
         self._skip = 0
         self._consumed = 0
+        self._changes = 0  # set_epoch / load_state_dict calls, so a loader sees one mid-way
         # Set by StreamLoader while it starts workers (batched mode): each worker sends
         # this many consecutive batches at a time, in a slot of the channel's pool.
         self._batches_per_transfer = 0
@@ -204,6 +205,7 @@ class ExperienceStream(IterableDataset):
         self.epoch = epoch
         self._skip = 0
         self._consumed = 0
+        self._changes += 1
 
     def share_progress(self) -> None:
         """Keep the epoch and resume point in shared memory, for persistent workers.

@@ -420,6 +420,31 @@ def test_an_in_process_iteration_keeps_its_epochs_augmentation(release):
     assert all(torch.equal(g, w) for g, w in zip(got, want, strict=True))
 
 
+@pytest.mark.parametrize("workers", [0, 2])
+def test_a_checkpoint_after_a_change_during_an_iteration_is_the_change(release, workers):
+    """state_dict() names where the next iteration starts: the epoch or state just set."""
+
+    def stream() -> ExperienceStream:
+        return ExperienceStream(release, batch_size=5, seed=3)
+
+    loader = StreamLoader(stream(), num_workers=workers)
+    saved = {**loader.state_dict(), "samples_consumed": 40}
+    for index, _ in enumerate(loader):
+        if index == 0:
+            loader.stream.set_epoch(5)
+        if index == 1:
+            assert loader.state_dict()["epoch"] == 5
+    state = loader.state_dict()
+    assert (state["epoch"], state["samples_consumed"]) == (5, 0)
+    resumed = StreamLoader(stream(), num_workers=workers)
+    resumed.load_state_dict(state)
+    assert ids_of(resumed) == ids_of(ExperienceStream(release, batch_size=5, seed=3, epoch=5))
+    for index, _ in enumerate(loader):
+        if index == 0:
+            loader.load_state_dict(saved)
+    assert loader.state_dict() == saved  # no "outside this rank's epoch"
+
+
 def _slow_second_worker(worker_id: int) -> None:
     if worker_id == 1:
         time.sleep(0.5)  # its part of the epoch starts after the trainer's set_epoch
