@@ -159,9 +159,11 @@ def check_hand_folder(
         spec = load_hand_spec(folder)
     except (ValueError, KeyError, OSError) as error:
         message = str(error).replace(f"{folder}/", "").splitlines()[0]
+        named = message
         if isinstance(error, OSError):
             message = f"{type(error).__name__}: {error.strerror or error}"
-        if GRASP_ROLES_FILE in message and HAND_METADATA_FILE not in message:
+            named = Path(str(error.filename or "")).name
+        if GRASP_ROLES_FILE in named and HAND_METADATA_FILE not in named:
             where = f"{Path(mjcf).parent.as_posix()}/{GRASP_ROLES_FILE}"
         report.add("assets", where, f"the hand folder does not load: {message}")
         return

@@ -51,7 +51,7 @@ class HandMetadata(_HandFile):
     fingertip_sites: Names = Field(description="one site per digit, in the order of fingers")
 
     @model_validator(mode="after")
-    def _digits_agree(self) -> HandMetadata:
+    def _consistent(self) -> HandMetadata:
         parts = self.mjcf.replace("\\", "/").split("/")
         if self.mjcf.startswith("/") or ".." in parts:
             raise ValueError(f"mjcf {self.mjcf!r} must name a file inside the hand folder")

@@ -19,9 +19,11 @@ counts batches per worker, as in a plain DataLoader, rounded up to whole transfe
 
 With workers, ``persistent_workers`` defaults to True (a plain DataLoader's default is
 False): the workers outlive the epoch, and the stream keeps its epoch and resume point in
-shared memory (``share_progress``), so ``set_epoch`` and ``load_state_dict`` reach the
-workers' copies, and each epoch is exact-once and resumable as with fresh workers.
-``persistent_workers=False`` starts them afresh every epoch, as a DataLoader does.
+shared memory (``share_progress``), so a ``set_epoch`` or ``load_state_dict`` reaches the
+workers' copies when the next iteration starts, a stream setting replaced between epochs
+restarts them, and each epoch is exact-once and resumable as with fresh workers.
+``persistent_workers=False`` starts them afresh every epoch, as a DataLoader does;
+``close()`` stops kept workers.
 """
 
 from __future__ import annotations
@@ -163,9 +165,7 @@ class StreamLoader(DataLoader):
             # Fresh workers stop with their iteration, however it ends: after a worker's
             # error the trainer's traceback kept the iterator, and the next epoch's forks
             # inherited it ("can only test a child process" at their exit, 10 s waits).
-            shutdown = getattr(workers, "_shutdown_workers", None)
-            if shutdown is not None:
-                shutdown()
+            _shut_down(workers)
             if self._fresh_workers is workers:
                 self._fresh_workers = None
 
@@ -193,10 +193,8 @@ class StreamLoader(DataLoader):
             self._feeder.stop(_CLOSED)
             self._feeder = None
         iterator, self._iterator = self._iterator, None
-        for workers in (iterator, self._fresh_workers):
-            shutdown = getattr(workers, "_shutdown_workers", None)
-            if shutdown is not None:
-                shutdown()
+        _shut_down(iterator)
+        _shut_down(self._fresh_workers)
         self._fresh_workers = None
         if self._channel is not None and iterator is not None:
             self._channel.recycle()  # its workers are gone: its arena serves the next
@@ -227,6 +225,13 @@ class StreamLoader(DataLoader):
 _END = object()
 _REPLACED = "this StreamLoader iteration was replaced by a newer iteration of the same loader"
 _CLOSED = "this StreamLoader was closed during the iteration"
+
+
+def _shut_down(iterator: Any) -> None:
+    """Stop a DataLoader iterator's workers now (None, or one without workers: nothing)."""
+    shutdown = getattr(iterator, "_shutdown_workers", None)
+    if shutdown is not None:
+        shutdown()
 
 
 def _settings(stream: ExperienceStream) -> dict[str, Any]:
