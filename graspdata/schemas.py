@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import json
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import pyarrow as pa
@@ -67,6 +68,11 @@ def _in_format(spec: dict[str, Any], format_version: str | None) -> bool:
     since = spec.get("x-since-format")
     if since is None or format_version is None:
         return True
+    return format_at_least(format_version, since)
+
+
+def format_at_least(format_version: str, since: str) -> bool:
+    """Whether a release of ``format_version`` is written by format ``since`` or a later one."""
     return _version_key(format_version) >= _version_key(since)
 
 
@@ -105,8 +111,9 @@ def table_problems(
     return problems
 
 
-# Schemas generated from typed models: name -> "module:Model". The committed files must
-# equal what the models give (tests/test_schemas.py); regenerate them with
+# Schemas generated from typed models: name -> "module:Model" (a pydantic model) or
+# "module:function" (one that returns the schema). The committed files must equal what
+# the models give (tests/test_schemas.py); regenerate them with
 # ``python -c 'from graspdata.schemas import write_generated_schemas; write_generated_schemas()'``.
 GENERATED_SCHEMAS = {
     "pipeline": "graspdata.config:PipelineConfig",
@@ -116,6 +123,8 @@ GENERATED_SCHEMAS = {
     "tactile-manifest": "graspdata.tactile.manifest_model:TactileManifest",
     "hand": "graspdata.hands.metadata:HandMetadata",
     "grasp-roles": "graspdata.hands.metadata:GraspRolesFile",
+    "trial-params": "graspdata.trial_params:trial_params_file_schema",
+    "tactile-params": "graspdata.tactile.protocol:tactile_params_file_schema",
 }
 
 
@@ -123,8 +132,9 @@ def generated_schema(name: str) -> dict[str, Any]:
     """The JSON Schema of ``schemas/<name>.schema.json`` as its model gives it."""
     import importlib
 
-    module, _, model = GENERATED_SCHEMAS[name].partition(":")
-    schema = getattr(importlib.import_module(module), model).model_json_schema()
+    module, _, attribute = GENERATED_SCHEMAS[name].partition(":")
+    source = getattr(importlib.import_module(module), attribute)
+    schema = source.model_json_schema() if hasattr(source, "model_json_schema") else source()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["$id"] = f"https://graspdata.dev/schemas/{name}.schema.json"
     return schema
@@ -140,3 +150,33 @@ def write_generated_schemas() -> list[str]:
             path.write_text(text)
             changed.append(name)
     return changed
+
+
+def settings_schema(
+    settings: type,
+    description: str,
+    choices: Mapping[str, Sequence[str]] | None = None,
+    positive: Collection[str] = (),
+    optional: Collection[str] = (),
+) -> dict[str, Any]:
+    """JSON Schema of a frozen settings dataclass as its canonical JSON stores it.
+
+    pydantic derives each field's type from the dataclass, so the schema follows the
+    code; every field is required but ``optional`` ones (fields added later, left out
+    while None), no other key is allowed, ``choices`` become enums and ``positive``
+    fields must be above zero. ``description`` replaces the class docstring.
+    """
+    from pydantic import TypeAdapter  # on use only: generating schemas is rare
+
+    schema = TypeAdapter(settings).json_schema()
+    schema["description"] = description
+    properties = schema["properties"]
+    for spec in properties.values():
+        spec.pop("title", None)  # pydantic's "Timestep S": the key says it better
+    for name, values in (choices or {}).items():
+        properties[name]["enum"] = list(values)
+    for name in positive:
+        properties[name]["exclusiveMinimum"] = 0
+    schema["required"] = [name for name in properties if name not in optional]
+    schema["additionalProperties"] = False
+    return schema

@@ -14,6 +14,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import Any
 
 TRIAL_PARAMS_FILE = "trial_params.json"
 # The sampler's collision tolerance, so a pre-grasp it accepts is never rejected here.
@@ -22,6 +23,7 @@ PREGRASP_TOLERANCE_M = 0.0005
 INTEGRATORS = ("euler", "implicit", "implicitfast", "rk4")
 CONES = ("elliptic", "pyramidal")
 SOLVERS = ("newton", "cg", "pgs")
+SHA256_SCHEMA = {"type": "string", "pattern": "^[0-9a-f]{64}$"}
 # Fields added after parameter files were first written; absent from a file means None.
 ADDED_FIELDS = frozenset({"gravity_stable_speed_mps"})
 
@@ -194,6 +196,34 @@ def read_sim_params(folder: Path) -> SimParams:
     if params.params_hash() != payload["params_sha256"]:
         raise ValueError(f"{path}: params do not match their hash")
     return params
+
+
+def sim_params_schema() -> dict[str, Any]:
+    """The JSON Schema of ``SimParams.to_json()``: every field typed, none unknown."""
+    from graspdata.schemas import settings_schema  # on use only: generating schemas is rare
+
+    return settings_schema(
+        SimParams,
+        "graspdata.trial_params.SimParams as canonical JSON; its docstring says why each default.",
+        choices={"integrator": INTEGRATORS, "cone": CONES, "solver": SOLVERS},
+        positive=("timestep_s", "check_every_steps"),
+        optional=ADDED_FIELDS,
+    )
+
+
+def trial_params_file_schema() -> dict[str, Any]:
+    """The JSON Schema of ``trial_params.json`` (``schemas/trial-params.schema.json``)."""
+    return {
+        "title": "graspdata trial parameters (WORKDIR/trials/trial_params.json, "
+        "RELEASE/trial_params.json)",
+        "description": "The numerical and protocol settings of the simulation stage. "
+        "params_sha256 is the sha256 of the canonical JSON (sorted keys, no whitespace) "
+        "of params; every trial row carries it.",
+        "type": "object",
+        "required": ["params", "params_sha256"],
+        "additionalProperties": False,
+        "properties": {"params": sim_params_schema(), "params_sha256": SHA256_SCHEMA},
+    }
 
 
 def _check_value(name: str, kind: str, value: object) -> None:

@@ -195,7 +195,7 @@ def _check_trial_params(root: Path, manifest: GraspManifest, report: CheckReport
     """The shipped trial settings are intact and are the ones the grasps name."""
     relpath = manifest.simulation.trial_params
     payload = json.loads((root / relpath).read_text())
-    for problem in trial_params_problems(payload):
+    for problem in trial_params_problems(payload, manifest.format_version):
         report.add("hand", relpath, problem)
     if (
         isinstance(payload, dict)

@@ -19,7 +19,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from graspdata.atomic import sha256_json
-from graspdata.schemas import arrow_schema, load_schema
+from graspdata.schemas import arrow_schema, format_at_least, load_schema
 from graspdata.workdir import trials_dir
 
 TRIAL_PARAMS_NAME = "trial_params.json"
@@ -31,11 +31,25 @@ class TrialsError(ValueError):
     """Trial files that break the input contract; the message names the file."""
 
 
-def trial_params_problems(payload: Any) -> list[str]:
-    """Why a ``trial_params.json`` payload is unusable: schema, then its own hash."""
+# The grasp release format from which ``params`` must be ``SimParams`` field by field;
+# earlier formats published only "an object" (their readers never replay from it alone).
+TYPED_PARAMS_SINCE_FORMAT = "3.1.0"
+
+
+def trial_params_problems(payload: Any, format_version: str | None = None) -> list[str]:
+    """Why a ``trial_params.json`` payload is unusable: schema, then its own hash.
+
+    ``format_version``: a release's; one older than ``TYPED_PARAMS_SINCE_FORMAT`` is
+    checked against the contract it was written with (``params`` any object).
+    """
     import jsonschema  # on use only: readers that never validate stay light
 
-    validator = jsonschema.Draft202012Validator(load_schema(TRIAL_PARAMS_SCHEMA))
+    schema = load_schema(TRIAL_PARAMS_SCHEMA)
+    if format_version is not None and not format_at_least(
+        format_version, TYPED_PARAMS_SINCE_FORMAT
+    ):
+        schema = {**schema, "properties": {**schema["properties"], "params": {"type": "object"}}}
+    validator = jsonschema.Draft202012Validator(schema)
     problems = [error.message for error in validator.iter_errors(payload)]
     if not problems and params_sha256(payload["params"]) != payload["params_sha256"]:
         problems.append("params do not match their params_sha256")
@@ -53,7 +67,7 @@ def read_trial_params(workdir: Path) -> dict[str, Any]:
         raise TrialsError(f"{path}: not valid JSON ({error})") from None
     problems = trial_params_problems(payload)
     if problems:
-        raise TrialsError(f"{path}: {problems[0]}")
+        raise TrialsError(f"{path}: {'; '.join(problems)}")
     return payload
 
 

@@ -34,6 +34,7 @@ from graspdata.release.split import split_counts
 from graspdata.schemas import table_problems
 from graspdata.tactile import layout
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
+from graspdata.tactile.protocol import tactile_params_problems
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schema", "trials.parquet obeys schemas/tactile-trials.schema.json"),
@@ -320,13 +321,29 @@ def _check_assets(root: Path, manifest: TactileManifest, report: CheckReport) ->
             absent = [n for n in manifest.sensors.taxels.names if n not in sites]
             if absent or model.nsensor < len(manifest.sensors.taxels.names):
                 report.add("assets", file, f"lacks taxel sites or sensors (e.g. {absent[:1]})")
-    params = root / manifest.protocol.file
-    payload = json.loads(params.read_text())
-    if (
-        payload.get("protocol_sha256") != manifest.protocol.protocol_sha256
-        or payload.get("params_sha256") != manifest.protocol.params_sha256
+    _check_params_file(root, manifest, report)
+
+
+def _check_params_file(root: Path, manifest: TactileManifest, report: CheckReport) -> None:
+    """``tactile_params.json``: its schema, its own hashes, then the manifest's hashes."""
+    file = manifest.protocol.file
+    problem = path_problem(root, file)
+    if problem:
+        report.add("assets", file, problem)
+        return
+    try:
+        payload = json.loads((root / file).read_text())
+    except (OSError, ValueError) as error:
+        report.add("assets", file, f"unreadable: {error}")
+        return
+    problems = tactile_params_problems(payload)
+    for problem in problems:
+        report.add("assets", file, problem)
+    if not problems and (
+        payload["protocol_sha256"] != manifest.protocol.protocol_sha256
+        or payload["params_sha256"] != manifest.protocol.params_sha256
     ):
-        report.add("assets", manifest.protocol.file, "hashes != manifest protocol hashes")
+        report.add("assets", file, "hashes != manifest protocol hashes")
 
 
 def _check_content(root: Path, data: dict[str, Any], report: CheckReport) -> None:

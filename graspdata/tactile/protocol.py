@@ -47,8 +47,9 @@ import json
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from graspdata.atomic import sha256_json
 from graspdata.sampling.grasp_types import GRASP_TYPES
-from graspdata.trial_params import SimParams
+from graspdata.trial_params import SHA256_SCHEMA, SimParams, sim_params_schema
 
 # What this protocol changes in the grasp-validation trial's physics (``SimParams``), and
 # why: a lift and hold load the contacts for 3.5 s, and MuJoCo's soft friction lets a
@@ -158,6 +159,49 @@ class TactileProtocol:
 
     def params_hash(self) -> str:
         return hashlib.sha256(self.to_json().encode()).hexdigest()
+
+
+def tactile_params_file_schema() -> dict[str, Any]:
+    """The JSON Schema of a release's ``tactile_params.json`` (``schemas/``)."""
+    from graspdata.schemas import settings_schema  # on use only: generating schemas is rare
+
+    protocol = settings_schema(
+        TactileProtocol,
+        "graspdata.tactile.protocol.TactileProtocol as canonical JSON: durations (s), "
+        "distances (m), speeds (m/s), thresholds and level mappings.",
+        choices={"grasp_type": sorted(GRASP_TYPES)},
+        positive=("approach_s", "close_s", "lift_speed_mps", "lift_height_m", "sample_rate_hz"),
+    )
+    return {
+        "title": "graspdata visual-tactile trial settings (RELEASE/tactile_params.json)",
+        "description": "The trial protocol and the physics settings of a visual-tactile "
+        "release. Each *_sha256 is the sha256 of the canonical JSON (sorted keys, no "
+        "whitespace) of its object; the manifest's protocol section names both.",
+        "type": "object",
+        "required": ["protocol", "protocol_sha256", "params", "params_sha256"],
+        "additionalProperties": False,
+        "properties": {
+            "protocol": protocol,
+            "protocol_sha256": SHA256_SCHEMA,
+            "params": sim_params_schema(),
+            "params_sha256": SHA256_SCHEMA,
+        },
+    }
+
+
+def tactile_params_problems(payload: Any) -> list[str]:
+    """Why a ``tactile_params.json`` payload is unusable: its schema, then its own hashes."""
+    import jsonschema  # on use only: readers that never validate stay light
+
+    from graspdata.schemas import load_schema
+
+    validator = jsonschema.Draft202012Validator(load_schema("tactile-params"))
+    problems = [error.message for error in validator.iter_errors(payload)]
+    if not problems:
+        for key in ("protocol", "params"):
+            if sha256_json(payload[key]) != payload[f"{key}_sha256"]:
+                problems.append(f"the {key} object does not match {key}_sha256")
+    return problems
 
 
 def protocol_from_overrides(overrides: dict[str, Any]) -> TactileProtocol:

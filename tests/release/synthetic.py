@@ -9,6 +9,7 @@ released as data.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from graspdata.hands import HandSpec, get_hand
 from graspdata.objects.stage import build_objects
 from graspdata.release.trials import TRIAL_PARAMS_NAME, params_sha256
 from graspdata.schemas import arrow_schema
+from graspdata.trial_params import SimParams
 from graspdata.workdir import trial_path, trials_dir
 
 FAILURE_REASONS = (
@@ -36,13 +38,9 @@ FAILURE_REASONS = (
 )
 GRASP_TYPES = ("large_wrap", "precision_sphere", "palmar_pinch", "parallel_extension", "pen_pinch")
 
-# Marks the parameters as synthetic, so a synthetic trial file can never pass for real ones.
-SYNTHETIC_TRIAL_PARAMS: dict[str, Any] = {
-    "synthetic_fixture": True,
-    "timestep_s": 0.002,
-    "gravity_mps2": 9.81,
-    "shake_amplitude_m": 0.02,
-}
+# Real settings (a release's trial_params.json must be SimParams field by field); the
+# odd check interval marks them, so synthetic trials never share a real run's params hash.
+SYNTHETIC_TRIAL_PARAMS: dict[str, Any] = json.loads(SimParams(check_every_steps=7).to_json())
 
 
 def fast_processing() -> ProcessingConfig:

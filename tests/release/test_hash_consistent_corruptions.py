@@ -19,6 +19,7 @@ import pyarrow.parquet as pq
 import pytest
 import zarr
 
+from graspdata.atomic import sha256_json
 from graspdata.checks import check_release
 from graspdata.stream import ReleaseFormatError, open_release
 from tests.release.corrupt import (
@@ -113,6 +114,16 @@ def _edit_hand_file(name: str, edit: Callable[[dict], None] | None) -> Callable[
         save_manifest(root, load_manifest(root))
 
     return corrupt
+
+
+def _drop_a_setting(root: Path) -> None:
+    """trial_params.json without its integrator, its own hash recomputed, then rehash."""
+    path = root / "trial_params.json"
+    payload = json.loads(path.read_text())
+    del payload["params"]["integrator"]
+    payload["params_sha256"] = sha256_json(payload["params"])
+    path.write_text(json.dumps(payload))
+    save_manifest(root, load_manifest(root))
 
 
 def _bump_count(manifest: dict) -> None:
@@ -266,6 +277,13 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         _edit_hand_file("hand.json", None),
         "assets",
         "hand/hand.json: the hand folder does not load: FileNotFoundError",
+        False,
+    ),
+    (
+        "trial settings without one of them",
+        _drop_a_setting,
+        "hand",
+        "trial_params.json: 'integrator' is a required property",
         False,
     ),
     (

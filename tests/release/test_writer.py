@@ -23,6 +23,7 @@ from graspdata.release.split import expected_counts, ratio_fractions
 from graspdata.release.stage import run_release_stage
 from graspdata.release.trials import TrialsError, params_sha256
 from graspdata.release.writer import ReleaseError, ReleaseExistsError
+from graspdata.trial_params import SimParams
 from graspdata.workdir import trial_path
 from tests.release.conftest import CANDIDATES, copy_workdir, release_config
 
@@ -224,14 +225,18 @@ def test_a_release_that_fails_its_checks_is_not_published(object_workdir, tmp_pa
 def test_trials_of_other_parameters_are_refused(object_workdir, tmp_path):
     work = copy_workdir(object_workdir, tmp_path / "work")
     path = work / "trials" / "trial_params.json"
-    other = {"timestep_s": 0.004}
+    other = json.loads(SimParams(timestep_s=0.004).to_json())
     path.write_text(json.dumps({"params": other, "params_sha256": params_sha256(other)}))
     with pytest.raises(TrialsError, match="params_sha256 .* != sha256 of trial_params.json"):
+        run_release_stage(work, release_config(), tmp_path / "releases", None)
+    partial = {"timestep_s": 0.004}  # not SimParams field by field: nothing could replay it
+    path.write_text(json.dumps({"params": partial, "params_sha256": params_sha256(partial)}))
+    with pytest.raises(TrialsError, match="'integrator' is a required property"):
         run_release_stage(work, release_config(), tmp_path / "releases", None)
     path.write_text(json.dumps({"params": other, "params_sha256": "0" * 64}))
     with pytest.raises(TrialsError, match="trial_params.json: params do not match their"):
         run_release_stage(work, release_config(), tmp_path / "releases", None)
-    path.write_text(json.dumps(other))
+    path.write_text(json.dumps(partial))
     with pytest.raises(TrialsError, match="'params' is a required property"):
         run_release_stage(work, release_config(), tmp_path / "releases", None)
 

@@ -129,6 +129,25 @@ def _hand_without_fingers(root: Path) -> None:
     _rehash_tactile(root)
 
 
+def _edit_params_file(edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    def corrupt(root: Path) -> None:
+        path = root / "tactile_params.json"
+        payload = json.loads(path.read_text())
+        edit(payload)
+        path.write_text(json.dumps(payload))
+        _rehash_tactile(root)
+
+    return corrupt
+
+
+def _longer_lift(payload: dict) -> None:
+    payload["protocol"]["lift_height_m"] *= 2  # the labels' protocol, its hash left as it was
+
+
+def _unknown_solver(payload: dict) -> None:
+    payload["params"]["solver"] = "fast"
+
+
 TACTILE_CASES = [
     (
         "a tactile trial's success label",
@@ -153,6 +172,18 @@ TACTILE_CASES = [
     ("a truncated recording", _zero_the_end_of_a_success, "labels", "final_rise_m"),
     ("a truncated visual mesh", _truncate_a_mesh, "assets", "mesh.obj"),
     ("hand.json without its fingers", _hand_without_fingers, "assets", "fingers: Field required"),
+    (
+        "a protocol edited under its hash",
+        _edit_params_file(_longer_lift),
+        "assets",
+        "tactile_params.json: the protocol object does not match protocol_sha256",
+    ),
+    (
+        "a solver MuJoCo does not have",
+        _edit_params_file(_unknown_solver),
+        "assets",
+        "'fast' is not one of",
+    ),
 ]
 
 
