@@ -24,6 +24,14 @@ if TYPE_CHECKING:
     from graspdata.executors import Executor
 
 
+class StageInputError(ValueError):
+    """A stage's input, not the code, is wrong: a bad file, or a config the data cannot meet.
+
+    Its message names what and where. The commands print it as one line and exit 2,
+    ``graspdata run`` included, rather than a traceback; nothing published is touched.
+    """
+
+
 @dataclass(frozen=True)
 class StageContext:
     """Everything a stage may use; the runner builds it (stages never make executors)."""

@@ -172,3 +172,26 @@ def test_run_reports_a_release_plan_problem_in_one_line(tmp_path):
     assert result.exit_code == 2, result.output
     text = " ".join(result.output.split())
     assert text.startswith("error: ") and "no object table (run the objects stage first)" in text
+
+
+def test_a_stage_input_error_is_one_line_in_run(monkeypatch):
+    """Any stage's input error (here the Cornell reader's) is exit 2, not a traceback."""
+    from graspdata.cornell.benchmarks import BenchmarkError
+    from graspdata.cornell.reader import CornellFormatError
+    from graspdata.cornell.synth import SynthesisError
+    from graspdata.evaluation.predictions import PredictionsError
+    from graspdata.evaluation.source import SourceError
+    from graspdata.stage import StageInputError
+
+    for error in (BenchmarkError, CornellFormatError, SynthesisError, PredictionsError):
+        assert issubclass(error, StageInputError)
+    assert issubclass(SourceError, StageInputError)
+
+    def broken(*args, **kwargs):
+        raise CornellFormatError("cornell/data/01/pcd0110cpos.txt: 6 coordinate lines")
+
+    monkeypatch.setattr("graspdata.cli.main.run_command", broken)
+    result = runner.invoke(app, ["--quiet", "run", "quickstart"])
+    assert result.exit_code == 2
+    assert "pcd0110cpos.txt: 6 coordinate lines" in result.output
+    assert "Traceback" not in result.output

@@ -219,7 +219,8 @@ def show(
         positives = cornell.rectangles(number).rectangles
         negative_rects = cornell.rectangles(number, negatives=True).rectangles if negatives else ()
     except (CornellFormatError, KeyError, ValueError) as error:
-        raise fail(str(error).strip("'\""), code=2) from None
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        raise fail(str(message), code=2) from None
     picture = draw_overlay(rgb, positives, negative_rects)
     png.parent.mkdir(parents=True, exist_ok=True)
     picture.save(png)

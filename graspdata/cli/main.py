@@ -101,6 +101,7 @@ def run(
     from graspdata.release.writer import ReleaseError
     from graspdata.resources import pipeline_path
     from graspdata.runs.summary import summary_tables
+    from graspdata.stage import StageInputError
 
     try:
         if pipeline is None:
@@ -125,7 +126,7 @@ def run(
         )
     except ReleaseError as error:
         raise fail(str(error)) from None
-    except _run_input_errors() as error:  # the workdir or config cannot make what it asks
+    except StageInputError as error:  # the workdir or config cannot make what it asks
         raise fail(str(error), code=2) from None
     for table in summary_tables(summary):
         out.print(table)
@@ -136,16 +137,6 @@ def run(
         raise fail(incomplete)
     if strict and summary.rejected:
         raise fail(f"{summary.rejected} object(s) rejected (--strict)")
-
-
-def _run_input_errors() -> tuple[type[Exception], ...]:
-    """What a stage raises when its input, not the code, is wrong: a one-line error."""
-    from graspdata.objects.stage import ObjectSetError
-    from graspdata.release.order import OrderError
-    from graspdata.release.plan import PlanError
-    from graspdata.release.trials import TrialsError
-
-    return ObjectSetError, PlanError, TrialsError, OrderError
 
 
 def main() -> None:

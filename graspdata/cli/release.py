@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 
 from graspdata.cli.common import WorkdirOption, fail, out, run_stage_command
+from graspdata.stage import StageInputError
 
 if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
@@ -57,14 +58,6 @@ def _ratios(text: str | None) -> dict[str, float] | None:
     return {"train": train, "val": val, "test": test}
 
 
-def _input_errors() -> tuple[type[Exception], ...]:
-    from graspdata.release.order import OrderError
-    from graspdata.release.plan import PlanError
-    from graspdata.release.trials import TrialsError
-
-    return PlanError, TrialsError, OrderError
-
-
 def filter_command(
     workdir: Path = WorkdirOption,
     config: Path | None = ConfigOption,
@@ -82,7 +75,7 @@ def filter_command(
     )
     try:
         result = run_stage_command(settings, "filter", workdir)
-    except _input_errors() as error:
+    except StageInputError as error:
         raise fail(str(error), code=2) from None
     if as_json:
         decisions = [{**d.__dict__, "yield": d.yield_fraction} for d in result.decisions]
@@ -108,7 +101,7 @@ def split_command(
     settings = _config(workdir, config, {"split": overrides})
     try:
         summary = run_stage_command(settings, "split", workdir)
-    except _input_errors() as error:
+    except StageInputError as error:
         raise fail(str(error), code=2) from None
     counts = ", ".join(f"{name} {n}" for name, n in summary.per_split.items())
     out.print(
@@ -145,7 +138,7 @@ def release_command(
             data_cards_dir=data_cards,
             options={"force_version": force},
         )
-    except _input_errors() as error:
+    except StageInputError as error:
         raise fail(str(error), code=2) from None
     except ReleaseError as error:
         raise fail(str(error)) from None

@@ -19,7 +19,7 @@ import tomllib
 import zlib
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from importlib import resources
 from pathlib import Path
@@ -38,6 +38,7 @@ from graspdata.cornell.benchmark_manifest import (
 )
 from graspdata.cornell.reader import CornellSource, ObjectLabel
 from graspdata.schemas import arrow_schema
+from graspdata.stage import StageInputError
 
 BENCHMARK_NAMES = ("shape", "width5", "width10", "object")
 SHAPES = ("rectangular", "rim", "long", "round", "handle")
@@ -53,7 +54,7 @@ MANIFEST = "manifest.json"
 TASK_TABLE_SCHEMA = arrow_schema("cornell-tasks")
 
 
-class BenchmarkError(ValueError):
+class BenchmarkError(StageInputError):
     """A benchmark that cannot be built from the data at hand."""
 
 
@@ -121,7 +122,8 @@ class ImageRecord:
 
 SPLIT_RULE_TEXT = (
     "per task of n images, n_val = floor(n * (1 - train_fraction) + 1/2) (exact decimal "
-    "arithmetic, halves round up so every task of 2+ images has a validation image), "
+    "arithmetic, halves round up: at train_fraction 0.75 every task of 2+ images has a "
+    "validation image), "
     "n_train = n - n_val; the validation images are the first n_val of a permutation of "
     "the task's ascending image ids by numpy.random.default_rng(SeedSequence([seed, "
     "crc32(benchmark name), task index]))"
@@ -206,12 +208,9 @@ GRASP_WIDTH_RULE = Rule(
 def width_benchmark(images: Sequence[ImageRecord], n_tasks: int, name: str) -> Benchmark:
     """Images ordered by mean of their largest widths, cut into near-equal groups."""
     scored = []
-    without_positives = []
     for image in images:
         score = mean_of_largest(image.opening_widths)
-        if score is None:
-            without_positives.append(image.image_id)
-        else:
+        if score is not None:  # build_benchmark leaves images without positives out
             scored.append((score, image.image_id))
     if len(scored) < n_tasks:
         raise BenchmarkError(
@@ -247,8 +246,7 @@ def width_benchmark(images: Sequence[ImageRecord], n_tasks: int, name: str) -> B
             reconstruction=True,
         ),
     )
-    excluded = {"no positive rectangle": tuple(without_positives)} if without_positives else {}
-    return Benchmark(name, tuple(tasks), rules, excluded)
+    return Benchmark(name, tuple(tasks), rules, {})
 
 
 # --- Object ---------------------------------------------------------------------------
@@ -406,7 +404,7 @@ def shape_benchmark(
         "unmapped_categories": {c: len(ids) for c, ids in sorted(unmapped.items())},
     }
     empty = [task.name for task in tasks if not task.image_ids]
-    if empty:
+    if empty:  # a small object set lacks some shapes; warned, and named in the manifest
         notes["empty_tasks"] = empty
     excluded = {
         "no z.txt entry": tuple(unlabelled),
@@ -439,12 +437,19 @@ def build_benchmark(
     if name in ("shape", "object"):
         source.require_labels(f"the {name} benchmark")
     images = collect_images(source) if images is None else images
+    # An image without a positive rectangle has an all-zero quality map and fails every
+    # rectangle metric: no benchmark keeps it.
+    usable = [image for image in images if image.opening_widths]
+    without_positives = tuple(image.image_id for image in images if not image.opening_widths)
     if name in WIDTH_TASKS:
-        benchmark = width_benchmark(images, WIDTH_TASKS[name], name)
+        benchmark = width_benchmark(usable, WIDTH_TASKS[name], name)
     elif name == "object":
-        benchmark = object_benchmark(images, OBJECT_TASKS, name)
+        benchmark = object_benchmark(usable, OBJECT_TASKS, name)
     else:
-        benchmark = shape_benchmark(images, shape_map or load_shape_map(), name)
+        benchmark = shape_benchmark(usable, shape_map or load_shape_map(), name)
+    if without_positives:
+        excluded = {"no positive rectangle": without_positives, **benchmark.excluded}
+        benchmark = replace(benchmark, excluded=excluded)
     return split_benchmark(benchmark, seed, train_fraction)
 
 

@@ -29,6 +29,7 @@ from PIL import Image
 from scipy import ndimage
 
 from graspdata.cornell.rectangles import GraspRectangle
+from graspdata.stage import StageInputError
 
 CORNELL_SHAPE = (480, 640)  # rows, columns of every Cornell image
 _CPOS = re.compile(r"^pcd(\d{4})cpos\.txt$")
@@ -37,7 +38,7 @@ LABEL_FILE_LOCATIONS = ("z.txt", "processedData/z.txt")
 BACKGROUND_FILE_LOCATIONS = ("backgroundMapping.txt", "processedData/backgroundMapping.txt")
 
 
-class CornellFormatError(ValueError):
+class CornellFormatError(StageInputError):
     """Input that is not valid Cornell data; the message names the file."""
 
 

@@ -33,7 +33,7 @@ from graspdata.cornell.benchmarks import (
     split_seed,
     task_image_ids,
 )
-from graspdata.cornell.reader import CornellSource
+from graspdata.cornell.reader import CornellFormatError, CornellSource
 from graspdata.cornell.rectangles import (
     DEFAULT_MAX_WIDTH_PX,
     GraspRectangle,
@@ -297,10 +297,10 @@ def benchmark_experiences(
 
     The stored 75:25 split is used unless ``train_fraction`` asks for another one
     (e.g. seed 003's 0.8), which re-splits each task with the same rule. Only the
-    training datasets are augmented. ``seed`` defaults to the benchmark's seed.
+    training datasets are augmented and repeated (``samples_per_image``): each
+    validation image is one unaugmented sample. ``seed`` defaults to the benchmark's.
     """
-    benchmark_dir = Path(benchmark_dir)
-    info = json.loads((benchmark_dir / MANIFEST).read_text(encoding="utf-8"))
+    info = _benchmark_manifest(Path(benchmark_dir))
     seed = info["seed"] if seed is None else seed
     table = read_task_table(benchmark_dir)
     members = {"train": task_image_ids(table, "train"), "val": task_image_ids(table, "val")}
@@ -314,16 +314,54 @@ def benchmark_experiences(
                 [*train_ids, *val_ids], train_fraction, split_seed(seed, info["benchmark"], index)
             )
             train_ids, val_ids = list(resplit.train), list(resplit.val)
-        common = {"task_index": index, "task_name": name, "seed": seed, **dataset_options}
         experiences.append(
-            Experience(
-                index,
-                name,
-                CornellTaskDataset(source, train_ids, augmentation=augmentation, **common),
-                CornellTaskDataset(source, val_ids, **common),
+            _experience(
+                source, index, name, train_ids, val_ids, seed, augmentation, dataset_options
             )
         )
     return experiences
+
+
+def _benchmark_manifest(benchmark_dir: Path) -> dict[str, Any]:
+    """A benchmark folder's manifest; a clear error for a release root or another folder."""
+    path = benchmark_dir / MANIFEST
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CornellFormatError(
+            f"{benchmark_dir}: not a benchmark folder (no {MANIFEST}); pass one benchmark "
+            "of a build or release, e.g. RELEASE/benchmarks/shape"
+        ) from None
+    except ValueError as error:
+        raise CornellFormatError(f"{path}: not valid JSON ({error})") from None
+    if not isinstance(info, dict) or info.get("kind") != "cornell-benchmark":
+        kind = info.get("kind") if isinstance(info, dict) else None
+        raise CornellFormatError(
+            f"{path}: kind {kind!r}, not a cornell-benchmark manifest; pass one benchmark "
+            "of a build or release, e.g. RELEASE/benchmarks/shape"
+        )
+    return info
+
+
+def _experience(
+    source: CornellSource,
+    index: int,
+    name: str,
+    train_ids: Sequence[int],
+    val_ids: Sequence[int],
+    seed: int,
+    augmentation: Augmentation | None,
+    dataset_options: dict[str, Any],
+) -> Experience:
+    """Train augmented and repeated as asked; validation one plain sample per image."""
+    common = {"task_index": index, "task_name": name, "seed": seed, **dataset_options}
+    validation = {**common, "samples_per_image": 1}
+    return Experience(
+        index,
+        name,
+        CornellTaskDataset(source, train_ids, augmentation=augmentation, **common),
+        CornellTaskDataset(source, val_ids, **validation),
+    )
 
 
 def whole_dataset_split(
@@ -336,10 +374,6 @@ def whole_dataset_split(
 ) -> Experience:
     """All images as one experience split ``train_fraction`` : rest (seed 003: 8:2)."""
     split = split_ids(source.image_ids, train_fraction, split_seed(seed, "all", 0))
-    common = {"task_index": 0, "task_name": "all", "seed": seed, **dataset_options}
-    return Experience(
-        0,
-        "all",
-        CornellTaskDataset(source, split.train, augmentation=augmentation, **common),
-        CornellTaskDataset(source, split.val, **common),
+    return _experience(
+        source, 0, "all", split.train, split.val, seed, augmentation, dataset_options
     )

@@ -89,6 +89,7 @@ from graspdata.cornell.scene import RestingPose, TableScene, session_appearance
 from graspdata.cornell.writer import CornellRecord, CornellWriter
 from graspdata.objects.table import read_records
 from graspdata.progress import progress_bar
+from graspdata.stage import StageInputError
 from graspdata.workdir import objects_dir
 
 SYNTH_FORMAT = "graspdata.cornell.synth/1"
@@ -104,7 +105,7 @@ _POSE_STREAM = 1
 _DECIMALS = 6  # manifest numbers: micrometres and micro-radians are plenty
 
 
-class SynthesisError(ValueError):
+class SynthesisError(StageInputError):
     """Synthesis cannot run on this input (no usable objects, nothing graspable ...)."""
 
 

@@ -24,13 +24,15 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from graspdata.stage import StageInputError
+
 REQUIRED_COLUMNS = ("object_id", "wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
 QUATERNION_NORM_TOLERANCE = 1e-3
 JOINT_LIMIT_TOLERANCE_RAD = 0.01
 INVALID = "invalid_grasp"
 
 
-class PredictionsError(ValueError):
+class PredictionsError(StageInputError):
     """A predictions file that cannot be read at all; the message names it."""
 
 

@@ -19,11 +19,12 @@ from graspdata.hands.spec import load_hand_spec
 from graspdata.objects.table import read_records, table_path
 from graspdata.release import layout
 from graspdata.release.reader import ReleaseFormatError, open_release
+from graspdata.stage import StageInputError
 from graspdata.trial_params import SimParams, read_sim_params
 from graspdata.workdir import RESOLVED_CONFIG, objects_dir, trials_dir
 
 
-class SourceError(ValueError):
+class SourceError(StageInputError):
     """A source folder that is neither a release nor a simulated workdir."""
 
 

@@ -25,6 +25,7 @@ from graspdata.stage import (
     LastRun,
     Stage,
     StageContext,
+    StageInputError,
     StageLine,
     StageStatus,
     StatusContext,
@@ -92,7 +93,7 @@ def _with_mass(source: ObjectSource, mass_kg: float) -> ObjectSource:
     return replace(source, mass_kg=mass_kg)
 
 
-class ObjectSetError(ValueError):
+class ObjectSetError(StageInputError):
     """Configured object sets that cannot be built together (one line, names the files)."""
 
 

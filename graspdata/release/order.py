@@ -17,12 +17,13 @@ from typing import Any
 import numpy as np
 
 from graspdata.config import ExperienceOrderConfig
+from graspdata.stage import StageInputError
 
 # Stream name mixed into the shuffle seed so the order and the splits draw independently.
 _ORDER_STREAM = 0x6F72646572
 
 
-class OrderError(ValueError):
+class OrderError(StageInputError):
     """An order config that does not fit the kept objects."""
 
 

@@ -34,12 +34,13 @@ from graspdata.release.trials import (
     read_trial_counts,
     read_trial_params,
 )
+from graspdata.stage import StageInputError
 from graspdata.workdir import candidates_dir, trial_path, trials_dir
 
 log = logging.getLogger(__name__)
 
 
-class PlanError(ValueError):
+class PlanError(StageInputError):
     """A workdir or config from which no release can be planned (one line)."""
 
 

@@ -20,6 +20,7 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import sha256_json
 from graspdata.schemas import arrow_schema, format_at_least, load_schema
+from graspdata.stage import StageInputError
 from graspdata.workdir import trials_dir
 
 TRIAL_PARAMS_NAME = "trial_params.json"
@@ -27,7 +28,7 @@ TRIALS_SCHEMA = "trials"
 TRIAL_PARAMS_SCHEMA = "trial-params"
 
 
-class TrialsError(ValueError):
+class TrialsError(StageInputError):
     """Trial files that break the input contract; the message names the file."""
 
 

@@ -64,7 +64,7 @@ def test_object_tasks_follow_count_then_smaller_id(source):
     result = build_benchmark("object", source, seed=1)
     tasks = result.benchmark.tasks
     assert [(t.details["object_id"], t.image_ids) for t in tasks] == list(OBJECT_TASKS)
-    assert result.benchmark.excluded == {"no z.txt entry": (208,), "object not selected": (207,)}
+    assert result.benchmark.excluded == {"no positive rectangle": (201,), "no z.txt entry": (208,)}
     assert tasks[0].details["categories"] == ["mug"]
 
 
@@ -81,7 +81,7 @@ def test_user_shape_map_overrides_or_replaces(source, tmp_path):
     extra.write_text('[categories]\nGizmo = "long"\nbowl = "round"\n')
     result = build_benchmark("shape", source, seed=1, shape_map=load_shape_map(extra))
     tasks = dict(zip(SHAPES, members(result), strict=True))
-    assert tasks["long"] == (201, 202, 204)
+    assert tasks["long"] == (202, 204)  # 201 has no positive rectangle
     assert tasks["round"] == (195, 197, 199, 205)
     assert result.benchmark.notes["unmapped_categories"] == {}
     only = tmp_path / "only.toml"

@@ -10,7 +10,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from graspdata.cornell.benchmarks import build_benchmark, validation_size, write_benchmark
-from graspdata.cornell.reader import open_cornell
+from graspdata.cornell.reader import CornellFormatError, open_cornell
 from graspdata.cornell.rectangles import Grasp, angle_difference
 from graspdata.cornell.stream import (
     Augmentation,
@@ -122,6 +122,27 @@ def test_experiences_follow_the_written_benchmark(source, tmp_path):
         assert len(experience.val.image_ids) == validation_size(len(ids), 0.75)
     resplit = benchmark_experiences(source, written, train_fraction=0.5, with_depth=False)
     assert [len(e.val.image_ids) for e in resplit] == [2, 2, 2, 1, 1]
+
+
+def test_only_training_samples_are_repeated(source, tmp_path):
+    written = write_benchmark(build_benchmark("width5", source, seed=2), source, tmp_path / "out")
+    experiences = benchmark_experiences(
+        source, written, output_size=24, with_depth=False, samples_per_image=3
+    )
+    for experience in experiences:
+        assert len(experience.train) == 3 * len(experience.train.image_ids)
+        assert len(experience.val) == len(experience.val.image_ids)
+    whole = whole_dataset_split(source, 0.8, output_size=24, samples_per_image=3)
+    assert (len(whole.train), len(whole.val)) == (33, 3)
+
+
+def test_a_folder_that_is_not_one_benchmark_is_named(source, tmp_path):
+    written = write_benchmark(build_benchmark("width5", source, seed=2), source, tmp_path / "out")
+    with pytest.raises(CornellFormatError, match="not a benchmark folder .*RELEASE/benchmarks"):
+        benchmark_experiences(source, written.parent)
+    (tmp_path / "manifest.json").write_text('{"kind": "cornell-benchmarks", "seed": 0}')
+    with pytest.raises(CornellFormatError, match="kind 'cornell-benchmarks', not a cornell-b"):
+        benchmark_experiences(source, tmp_path)
 
 
 def test_whole_dataset_eight_two_split_and_batches(source):

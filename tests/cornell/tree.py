@@ -71,24 +71,25 @@ WIDTH10_TASKS = (
     (202,),
 )
 # Object: 3 and 7 have 2 images (3 first: smaller id), then single-image objects by id;
-# 11 objects, so the largest single-image object (11) is not selected.
+# object 4's only image (201) has no positive rectangle, so 10 objects are left and the
+# largest single-image object (11) is selected too.
 OBJECT_TASKS = (
     (3, (196, 198)),
     (7, (195, 197)),
     (1, (199,)),
     (2, (200,)),
-    (4, (201,)),
     (5, (202,)),
     (6, (203,)),
     (8, (204,)),
     (9, (205,)),
     (10, (206,)),
+    (11, (207,)),
 )
-# Shape with the shipped map; 'gizmo' is not in it.
+# Shape with the shipped map; 'gizmo' is not in it; 201 (no positives) is left out.
 SHAPE_TASKS = {
     "rectangular": (200, 203),
     "rim": (195, 197, 207),
-    "long": (201, 204),
+    "long": (204,),
     "round": (199, 205),
     "handle": (196, 198, 206),
 }
