@@ -12,11 +12,32 @@ from __future__ import annotations
 import re
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from graspdata.stages import STAGE_NAMES, stage_order_problem
+
+
+def _known_hand(name: str) -> str:
+    """A hand the registry knows (shipped, or listed in GRASPDATA_HAND_PATH): found when
+    the config is read, not after the object stage."""
+    from graspdata.hand_folders import available_hands, unknown_hand_message
+
+    if name not in available_hands():
+        raise ValueError(unknown_hand_message(name))
+    return name
+
+
+HandName = Annotated[str, AfterValidator(_known_hand)]
 
 ObjectSourceName = Literal["ycb-like", "egad-like", "ycb-dir", "egad-dir", "mesh-dir"]
 PROCEDURAL_SOURCES = ("ycb-like", "egad-like")
@@ -180,7 +201,7 @@ class SampleStageConfig(StrictModel):
     set (docs/benchmarks.md).
     """
 
-    hand: str = "dlr_hit_2"
+    hand: HandName = "dlr_hit_2"
     candidates_per_object: int = Field(300, ge=1, le=1_000_000)
     palm_distance_m: tuple[float, float] = (0.005, 0.03)
     distance_noise_m: float = Field(0.01, ge=0.0, le=0.1)
@@ -427,7 +448,7 @@ class TactileStageConfig(PublishedStageSection):
     ``graspdata.trial_params.SimParams``; both are stored with the release and hashed.
     """
 
-    hand: str = "dlr_hit_2"
+    hand: HandName = "dlr_hit_2"
     object_ids: list[str] | None = Field(None, min_length=1)
     families: list[str] | None = Field(None, min_length=1)
     max_objects: int | None = Field(None, ge=1, le=100_000)

@@ -18,7 +18,8 @@ import graspdata
 
 PACKAGE = Path(graspdata.__file__).parent
 SHARED = (
-    "atomic config console metrics progress rendering resources rotations schemas stage "
+    "atomic config console hand_folders metrics progress rendering resources rotations schemas "
+    "stage "
     "stages tasks transforms trial_params workdir executors"
 ).split()
 FLOORS = {

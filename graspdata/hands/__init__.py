@@ -1,41 +1,62 @@
 """Hand registry: every hand graspdata can simulate, looked up by name.
 
-A hand is a folder with an MJCF model and a ``hand.json`` naming its joints,
-actuators and frames (see ``graspdata.hands.spec``). Adding a hand means adding a
-folder and one entry to ``_HAND_FOLDERS``; no other code changes.
+A hand is a folder with an MJCF model, a ``hand.json`` naming its joints, actuators and
+frames, and (to be sampled) a ``grasp_roles.json`` (see ``graspdata.hands.spec``). Which
+folders there are (the shipped ones and those ``GRASPDATA_HAND_PATH`` lists) is
+``graspdata.hand_folders``; this package builds their ``HandSpec``. Importing it loads no
+MuJoCo.
 """
 
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
+from typing import TYPE_CHECKING
 
-from graspdata.hands.spec import HandSpec, JointCoupling, load_hand_spec
+from graspdata.hand_folders import (
+    DEFAULT_HAND,
+    HAND_PATH_VARIABLE,
+    HandFolderError,
+    available_hands,
+    hand_folders,
+    unknown_hand_message,
+)
 
-_HANDS_DIR = Path(__file__).resolve().parent
-_HAND_FOLDERS: dict[str, Path] = {
-    "dlr_hit_2": _HANDS_DIR / "dlr_hit_2",
-    "shadow": _HANDS_DIR / "shadow",
-}
-
-DEFAULT_HAND = "dlr_hit_2"
-
-
-def available_hands() -> tuple[str, ...]:
-    """Names accepted by ``get_hand``, sorted."""
-    return tuple(sorted(_HAND_FOLDERS))
+if TYPE_CHECKING:
+    from graspdata.hands.spec import HandSpec, JointCoupling
 
 
 @cache
 def get_hand(name: str = DEFAULT_HAND) -> HandSpec:
     """The ``HandSpec`` of hand ``name`` (parsed once per process)."""
-    try:
-        folder = _HAND_FOLDERS[name]
-    except KeyError:
-        raise KeyError(
-            f"unknown hand {name!r}; available: {', '.join(available_hands())}"
-        ) from None
-    return load_hand_spec(folder)
+    from graspdata.hands.spec import load_hand_spec
+
+    folders = hand_folders()
+    if name not in folders:
+        raise KeyError(unknown_hand_message(name))
+    hand = load_hand_spec(folders[name])
+    if hand.name != name:
+        raise HandFolderError(
+            f"{folders[name] / 'hand.json'}: name: {hand.name!r}, but the hand is registered "
+            f"as {name!r}; records name a hand by its hand.json name, so the two must agree"
+        )
+    return hand
 
 
-__all__ = ["DEFAULT_HAND", "HandSpec", "JointCoupling", "available_hands", "get_hand"]
+def __getattr__(name: str) -> object:
+    """``HandSpec`` and ``JointCoupling`` on first use, so the package imports no MuJoCo."""
+    if name in ("HandSpec", "JointCoupling"):
+        from graspdata.hands import spec
+
+        return getattr(spec, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+__all__ = [
+    "DEFAULT_HAND",
+    "HAND_PATH_VARIABLE",
+    "HandSpec",
+    "JointCoupling",
+    "available_hands",
+    "get_hand",
+    "hand_folders",
+]

@@ -14,6 +14,8 @@ from typing import Annotated, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from graspdata.hand_folders import HandFolderError
+
 Name = Annotated[str, Field(min_length=1)]
 Names = Annotated[list[Name], Field(min_length=1)]
 FileModel = TypeVar("FileModel", bound="_HandFile")
@@ -98,7 +100,7 @@ def read_hand_file(path: Path, model: type[FileModel]) -> tuple[FileModel, bytes
     try:
         return model.model_validate_json(raw.removeprefix(b"\xef\xbb\xbf")), raw
     except ValidationError as error:
-        raise ValueError(f"{path}: not a valid {path.name}: {_problems(error)}") from None
+        raise HandFolderError(f"{path}: not a valid {path.name}: {_problems(error)}") from None
 
 
 def _problems(error: ValidationError) -> str:

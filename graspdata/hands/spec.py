@@ -16,6 +16,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from graspdata.hand_folders import HandFolderError
 from graspdata.hands.metadata import GraspRolesFile, HandMetadata, read_hand_file
 from graspdata.rotations import quat_to_matrix
 
@@ -102,6 +103,7 @@ class HandSpec:
     finger_bodies: tuple[tuple[str, tuple[str, ...]], ...]
     fingertip_sites: tuple[str, ...]
     grasp_roles: GraspRoles | None = None
+    folder: Path | None = None  # the hand folder; a release copies it whole
 
     def __post_init__(self) -> None:
         followers = {c.follower for c in self.couplings}
@@ -216,11 +218,23 @@ class HandSpec:
 
 
 def load_hand_spec(hand_dir: Path) -> HandSpec:
-    """Build the ``HandSpec`` of the hand folder ``hand_dir`` (``hand.json`` + MJCF)."""
-    metadata_path = Path(hand_dir) / HAND_METADATA_FILE
+    """Build the ``HandSpec`` of the hand folder ``hand_dir`` (``hand.json`` + MJCF).
+
+    Every name ``hand.json`` gives is looked up in the compiled MJCF first, so a folder
+    that disagrees with itself is refused here, naming the file and the field, before
+    any sampling or simulation starts.
+    """
+    folder = Path(hand_dir)
+    metadata_path = folder / HAND_METADATA_FILE
     metadata, _ = read_hand_file(metadata_path, HandMetadata)
-    mjcf_path = Path(hand_dir) / metadata.mjcf
-    model = mujoco.MjModel.from_xml_path(str(mjcf_path))
+    mjcf_path = folder / metadata.mjcf
+    try:
+        model = mujoco.MjModel.from_xml_path(str(mjcf_path))
+    except ValueError as error:  # MuJoCo's parse and compile errors name a line, not the file
+        message = " ".join(str(error).split())
+        raise HandFolderError(f"{mjcf_path}: MuJoCo cannot load it: {message}") from None
+    _check_names(model, metadata, metadata_path)
+    _check_assets_inside(mjcf_path, folder)
     joint_names = tuple(metadata.joint_names)
     actuator_names = tuple(metadata.actuator_names)
     palm_pos, palm_quat = _palm_frame(model, metadata.palm_site, metadata.root_body)
@@ -229,7 +243,7 @@ def load_hand_spec(hand_dir: Path) -> HandSpec:
         name=metadata.name,
         version=metadata.version,
         mjcf_path=mjcf_path,
-        model_sha256=_files_sha256([metadata_path, mjcf_path]),
+        model_sha256=model_files_sha256(folder, metadata_path, mjcf_path),
         finger_names=tuple(metadata.fingers),
         joint_names=joint_names,
         joint_lower_rad=tuple(float(model.joint(n).range[0]) for n in joint_names),
@@ -248,7 +262,8 @@ def load_hand_spec(hand_dir: Path) -> HandSpec:
         reference_axis=tuple(float(v) for v in palm_rotation[:, 0]),
         finger_bodies=tuple((f, tuple(b)) for f, b in metadata.finger_bodies.items()),
         fingertip_sites=tuple(metadata.fingertip_sites),
-        grasp_roles=_load_grasp_roles(Path(hand_dir) / GRASP_ROLES_FILE),
+        grasp_roles=_load_grasp_roles(folder / GRASP_ROLES_FILE),
+        folder=folder,
     )
 
 
@@ -291,19 +306,20 @@ def _check_roles(hand: HandSpec, roles: GraspRoles) -> None:
         unknown = {role for role, _ in finger_roles} - set(PRESHAPE_ROLES)
         if finger not in digits or unknown:
             raise ValueError(f"{hand.name}: {GRASP_ROLES_FILE} names {finger!r} roles {unknown}")
+    idle = [
+        digit for digit in digits if not any(roles.role_joints(digit, r) for r in PRESHAPE_ROLES)
+    ]
+    if idle:
+        raise ValueError(
+            f"{hand.name}: {GRASP_ROLES_FILE}: joints: digits {idle} drive no joint through a "
+            "role, so no preshape family would move them"
+        )
     names = driven + [joint for joint, _ in roles.rest_fractions]
     if sorted(names) != sorted(hand.actuated_joint_names):
         raise ValueError(
             f"{hand.name}: {GRASP_ROLES_FILE} must set each actuated joint once; "
             f"it sets {sorted(names)}"
         )
-
-
-def _files_sha256(paths: list[Path]) -> str:
-    digest = hashlib.sha256()
-    for path in paths:
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
 
 
 def _palm_frame(
@@ -348,3 +364,142 @@ def _force_limit(model: mujoco.MjModel, actuator_name: str) -> float:
     if low != -high or high <= 0.0:
         raise ValueError(f"actuator {actuator_name!r} needs a symmetric force range")
     return float(high)
+
+
+# What ``hand.json`` names, by field: the MuJoCo object type each name must be.
+_NAMED_OBJECTS = {
+    "joint_names": mujoco.mjtObj.mjOBJ_JOINT,
+    "actuator_names": mujoco.mjtObj.mjOBJ_ACTUATOR,
+    "root_body": mujoco.mjtObj.mjOBJ_BODY,
+    "root_joint": mujoco.mjtObj.mjOBJ_JOINT,
+    "wrist_mocap_body": mujoco.mjtObj.mjOBJ_BODY,
+    "wrist_weld": mujoco.mjtObj.mjOBJ_EQUALITY,
+    "palm_site": mujoco.mjtObj.mjOBJ_SITE,
+    "fingertip_sites": mujoco.mjtObj.mjOBJ_SITE,
+}
+
+
+_HINGE_OR_SLIDE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
+
+def _check_names(model: mujoco.MjModel, metadata: HandMetadata, path: Path) -> None:
+    """Each name of ``hand.json`` exists in the model; θ holds every hinge; fingers collide."""
+    mjcf = metadata.mjcf
+
+    def refuse(field: str, problem: str) -> HandFolderError:
+        return HandFolderError(f"{path}: {field}: {problem}")
+
+    for field, kind in _NAMED_OBJECTS.items():
+        value = getattr(metadata, field)
+        for name in [value] if isinstance(value, str) else value:
+            if mujoco.mj_name2id(model, kind, name) < 0:
+                what = kind.name.removeprefix("mjOBJ_").lower()
+                raise refuse(field, f"{name!r} is not a {what} of {mjcf}")
+    for finger, bodies in metadata.finger_bodies.items():
+        for body in bodies:
+            if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) < 0:
+                raise refuse(f"finger_bodies.{finger}", f"{body!r} is not a body of {mjcf}")
+        if not any(_collides(model, model.body(body).id) for body in bodies):
+            raise refuse(
+                f"finger_bodies.{finger}",
+                f"no geom of these bodies collides (contype/conaffinity 0 in {mjcf}): "
+                "the finger could never touch an object",
+            )
+    root = model.body(metadata.root_body).id
+    hinges = [
+        model.joint(j).name
+        for j in range(model.njnt)
+        if int(model.jnt_type[j]) in _HINGE_OR_SLIDE
+        and _descends_from(model, int(model.jnt_bodyid[j]), root)
+    ]
+    missing = [name for name in hinges if name not in metadata.joint_names]
+    if missing:
+        raise refuse(
+            "joint_names",
+            f"{mjcf} has joints {missing} that θ lacks: a grasp must set every joint of the "
+            "hand to be re-simulated",
+        )
+
+
+def _collides(model: mujoco.MjModel, body_id: int) -> bool:
+    start, count = int(model.body_geomadr[body_id]), int(model.body_geomnum[body_id])
+    return any(
+        model.geom_contype[g] or model.geom_conaffinity[g] for g in range(start, start + count)
+    )
+
+
+def _descends_from(model: mujoco.MjModel, body_id: int, ancestor_id: int) -> bool:
+    while body_id > 0:
+        if body_id == ancestor_id:
+            return True
+        body_id = int(model.body_parentid[body_id])
+    return False
+
+
+def model_input_files(mjcf_path: Path) -> list[Path]:
+    """The files besides the MJCF that MuJoCo compiles the hand from, sorted, resolved.
+
+    Files ``<include>`` names (recursively, relative to the main MJCF, as MuJoCo resolves
+    them) and the meshes, textures, height fields and skins the model loads.
+    """
+    import xml.etree.ElementTree as ElementTree
+
+    base = mjcf_path.parent
+    files: set[Path] = set()
+    pending = [mjcf_path]
+    while pending:
+        for element in ElementTree.parse(pending.pop()).getroot().iter("include"):
+            included = (base / element.get("file", "")).resolve()
+            if included not in files:
+                files.add(included)
+                pending.append(included)
+    spec = mujoco.MjSpec.from_file(str(mjcf_path))
+    for directory, items in (
+        (spec.meshdir, spec.meshes),
+        (spec.texturedir, spec.textures),
+        (spec.meshdir, spec.hfields),
+        (spec.meshdir, spec.skins),
+    ):
+        files.update((base / directory / item.file).resolve() for item in items if item.file)
+    return sorted(files)
+
+
+def _check_assets_inside(mjcf_path: Path, folder: Path) -> None:
+    """Every file the model compiles from lies inside the hand folder.
+
+    A release copies the folder; a file outside it would not travel with the grasps.
+    """
+    inside = folder.resolve()
+    for path in model_input_files(mjcf_path):
+        if not path.is_relative_to(inside):
+            raise HandFolderError(
+                f"{mjcf_path}: it loads {path}, outside the hand folder {folder}; a release "
+                "copies only the folder"
+            )
+
+
+def model_files_sha256(folder: Path, metadata_path: Path, mjcf_path: Path) -> str:
+    """The hand model's hash: ``hand.json``, the MJCF, then every file the MJCF loads.
+
+    The loaded files (``model_input_files``: included MJCF, meshes, textures) follow in
+    path order, each preceded by its path relative to the folder and its size. A model of
+    the MJCF alone hashes as before they were counted.
+    """
+    digest = hashlib.sha256(metadata_path.read_bytes() + mjcf_path.read_bytes())
+    inside = folder.resolve()
+    for path in model_input_files(mjcf_path):
+        content = path.read_bytes()
+        digest.update(f"\0{path.relative_to(inside).as_posix()}\0{len(content)}\0".encode())
+        digest.update(content)
+    return digest.hexdigest()
+
+
+def folder_files(folder: Path) -> list[Path]:
+    """The files of a hand folder that a release copies, sorted: no hidden files, no Python."""
+    files = []
+    for path in sorted(Path(folder).rglob("*")):
+        relative = path.relative_to(folder)
+        hidden = any(part.startswith((".", "__")) for part in relative.parts)
+        if path.is_file() and not hidden and path.suffix not in (".py", ".pyc"):
+            files.append(path)
+    return files

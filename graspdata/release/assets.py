@@ -9,7 +9,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from graspdata.hands.spec import HandSpec
+from graspdata.hands.spec import HandSpec, folder_files
 from graspdata.release import layout
 from graspdata.release.publish import ReleaseError
 
@@ -34,12 +34,14 @@ def copy_object_files(source_dir: Path, target_dir: Path) -> list[Path]:
 
 
 def copy_hand_files(hand: HandSpec, target_dir: Path) -> str:
-    """Copy the hand model folder (no Python, no hidden files); return the MJCF's name in it."""
-    source = hand.mjcf_path.parent
-    for path in sorted(source.rglob("*")):
-        relative = path.relative_to(source)
-        hidden = any(part.startswith((".", "__")) for part in relative.parts)
-        if path.is_file() and not hidden and path.suffix not in (".py", ".pyc"):
-            (Path(target_dir) / relative).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, Path(target_dir) / relative)
+    """Copy the hand folder (no Python, no hidden files); return the MJCF's path in it.
+
+    The whole folder of ``hand.json``, so an MJCF in a subfolder travels with the JSON
+    files beside it.
+    """
+    source = hand.folder or hand.mjcf_path.parent
+    for path in folder_files(source):
+        target = Path(target_dir) / path.relative_to(source)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(path, target)
     return hand.mjcf_path.relative_to(source).as_posix()

@@ -1,0 +1,220 @@
+"""A user's hand folder: every name checked against the MJCF, the model hash, the hand path."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from graspdata.config import PipelineConfig
+from graspdata.hand_folders import HandFolderError
+from graspdata.hands import HAND_PATH_VARIABLE, available_hands, get_hand
+from graspdata.hands.spec import HAND_METADATA_FILE, load_hand_spec
+from graspdata.release.assets import copy_hand_files
+
+SHIPPED = get_hand("dlr_hit_2")
+MJCF = SHIPPED.mjcf_path.name
+
+
+def _copy(tmp_path: Path, name: str = "hand") -> Path:
+    folder = tmp_path / name
+    shutil.copytree(SHIPPED.folder, folder)
+    return folder
+
+
+def _edit_metadata(folder: Path, edit) -> None:
+    path = folder / HAND_METADATA_FILE
+    metadata = json.loads(path.read_text())
+    edit(metadata)
+    path.write_text(json.dumps(metadata))
+
+
+def _edit_mjcf(folder: Path, old: str, new: str) -> None:
+    path = folder / MJCF
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+
+
+def _rename_name(field: str, old: str, new: str):
+    def edit(metadata):
+        value = metadata[field]
+        metadata[field] = (
+            [new if v == old else v for v in value] if isinstance(value, list) else new
+        )
+
+    return edit
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (_rename_name("palm_site", "palm", "palmx"), "palm_site: 'palmx' is not a site of"),
+        (_rename_name("joint_names", "thumb_j1", "thumb_jx"), "joint_names: 'thumb_jx' is not a"),
+        (_rename_name("actuator_names", "index_a0", "index_ax"), "'index_ax' is not a actuator"),
+        (_rename_name("wrist_weld", "wrist_weld", "weld"), "wrist_weld: 'weld' is not a equality"),
+        (_rename_name("fingertip_sites", "ring_tip", "ring_end"), "fingertip_sites: 'ring_end'"),
+        (
+            lambda m: m["finger_bodies"]["thumb"].__setitem__(0, "thumb_basex"),
+            "finger_bodies.thumb: 'thumb_basex' is not a body",
+        ),
+    ],
+)
+def test_a_name_the_mjcf_lacks_names_the_file_and_field(tmp_path, edit, words):
+    folder = _copy(tmp_path)
+    _edit_metadata(folder, edit)
+    with pytest.raises(HandFolderError, match=str(folder / HAND_METADATA_FILE)) as error:
+        load_hand_spec(folder)
+    assert words in str(error.value)
+
+
+def test_theta_must_hold_every_hinge_of_the_hand(tmp_path):
+    """A hinge (and its actuator) dropped from hand.json: grasps could not be re-simulated."""
+    folder = _copy(tmp_path)
+
+    def drop(metadata):
+        metadata["joint_names"].remove("little_j0")
+        metadata["actuator_names"].remove("little_a0")
+
+    _edit_metadata(folder, drop)
+    with pytest.raises(HandFolderError, match=r"joint_names: .* has joints \['little_j0'\]"):
+        load_hand_spec(folder)
+
+
+def test_a_hand_whose_fingers_cannot_collide_is_refused(tmp_path):
+    folder = _copy(tmp_path)
+    _edit_mjcf(folder, 'contype="1" conaffinity="2"', 'contype="0" conaffinity="0"')
+    with pytest.raises(HandFolderError, match="finger_bodies.thumb: no geom of these bodies"):
+        load_hand_spec(folder)
+
+
+def test_an_mjcf_that_does_not_load_names_its_path(tmp_path):
+    folder = _copy(tmp_path)
+    (folder / MJCF).write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(HandFolderError, match=f"{folder / MJCF}: MuJoCo cannot load it: .*XML"):
+        load_hand_spec(folder)
+
+
+def _add_mesh_geom(folder: Path, mesh_file: str) -> None:
+    _edit_mjcf(
+        folder,
+        "<worldbody>",
+        f'<asset><mesh name="pad" file="{mesh_file}"/></asset>\n  <worldbody>',
+    )
+    _edit_mjcf(
+        folder,
+        '<body name="thumb_base"',
+        '<geom type="mesh" mesh="pad" contype="0" conaffinity="0" group="1"/>\n'
+        '<body name="thumb_base"',
+    )
+
+
+def _write_box_stl(path: Path, half_m: float) -> None:
+    import trimesh
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    trimesh.creation.box([2 * half_m] * 3).export(path)
+
+
+def test_the_model_hash_covers_the_meshes_and_the_release_copies_them(tmp_path):
+    folder = _copy(tmp_path)
+    _write_box_stl(folder / "assets" / "pad.stl", 0.005)
+    _add_mesh_geom(folder, "assets/pad.stl")
+    small = load_hand_spec(folder).model_sha256
+    _write_box_stl(folder / "assets" / "pad.stl", 0.015)
+    assert load_hand_spec(folder).model_sha256 != small  # same hand.json and MJCF bytes
+    bigger = load_hand_spec(folder).model_sha256
+    (folder / "README.md").write_text("notes\n")
+    (folder / "unused.xml").write_text("<mujoco/>")  # a file the model does not load
+    assert load_hand_spec(folder).model_sha256 == bigger
+    copied = tmp_path / "release-hand"
+    copy_hand_files(load_hand_spec(folder), copied)
+    assert (copied / "assets" / "pad.stl").is_file()
+    assert load_hand_spec(copied).model_sha256 == load_hand_spec(folder).model_sha256
+
+
+def test_the_shipped_hands_keep_their_model_hash():
+    """Only hand.json and the MJCF: the hash the releases and caches already carry."""
+    assert SHIPPED.model_sha256 == (
+        "b65db7d97ef4b080dd61abd627fb698bf6f1f64e44fd3eba2045c86b2dba7f84"
+    )
+
+
+def test_a_mesh_outside_the_hand_folder_is_refused(tmp_path):
+    folder = _copy(tmp_path)
+    _write_box_stl(tmp_path / "shared" / "pad.stl", 0.005)
+    _add_mesh_geom(folder, "../shared/pad.stl")
+    with pytest.raises(HandFolderError, match="shared/pad.stl, outside the hand folder"):
+        load_hand_spec(folder)
+
+
+def test_an_mjcf_in_a_subfolder_travels_with_its_json_files(tmp_path):
+    folder = _copy(tmp_path)
+    (folder / "mjcf").mkdir()
+    (folder / MJCF).rename(folder / "mjcf" / MJCF)
+    _edit_metadata(folder, lambda m: m.update(mjcf=f"mjcf/{MJCF}"))
+    copied = tmp_path / "release-hand"
+    assert copy_hand_files(load_hand_spec(folder), copied) == f"mjcf/{MJCF}"
+    assert load_hand_spec(copied).model_sha256 == load_hand_spec(folder).model_sha256
+
+
+def test_a_hand_on_the_hand_path_is_registered_by_its_name(tmp_path, monkeypatch):
+    folder = _copy(tmp_path, "myhand")
+    _edit_metadata(folder, lambda m: m.update(name="myhand", version="0.1"))
+    monkeypatch.setenv(HAND_PATH_VARIABLE, os.pathsep.join(["", str(folder)]))
+    get_hand.cache_clear()
+    assert "myhand" in available_hands()
+    assert get_hand("myhand").folder == folder.resolve()
+    config = {
+        "pipeline": {"name": "mine", "stages": ["objects", "sample"]},
+        "objects": {"sets": [{"source": "ycb-like", "count": 1}]},
+        "sample": {"hand": "myhand"},
+    }
+    assert PipelineConfig.model_validate(config).sample.hand == "myhand"
+    monkeypatch.delenv(HAND_PATH_VARIABLE)
+    with pytest.raises(ValueError, match=f"unknown hand 'myhand'.*{HAND_PATH_VARIABLE}"):
+        PipelineConfig.model_validate(config)
+    get_hand.cache_clear()
+
+
+def test_a_hand_path_folder_may_not_take_a_shipped_name(tmp_path, monkeypatch):
+    folder = _copy(tmp_path, "impostor")
+    monkeypatch.setenv(HAND_PATH_VARIABLE, str(folder))
+    with pytest.raises(HandFolderError, match="already the hand in"):
+        available_hands()
+
+
+def test_a_registered_name_must_be_the_hand_json_name(tmp_path, monkeypatch):
+    folder = _copy(tmp_path, "other")
+    _edit_metadata(folder, lambda m: m.update(name="other"))
+    monkeypatch.setattr("graspdata.hand_folders.SHIPPED_HANDS", {"renamed": folder})
+    get_hand.cache_clear()
+    with pytest.raises(HandFolderError, match="name: 'other', but the hand is registered as"):
+        get_hand("renamed")
+    get_hand.cache_clear()
+
+
+def test_every_digit_drives_a_joint_through_a_role(tmp_path):
+    folder = _copy(tmp_path)
+    path = folder / "grasp_roles.json"
+    roles = json.loads(path.read_text())
+    index = roles["joints"].pop("index")
+    for entries in index.values():
+        for joint, *_ in entries:
+            roles.setdefault("rest_fractions", {})[joint] = 0.0
+    path.write_text(json.dumps(roles))
+    with pytest.raises(ValueError, match=r"digits \['index'\] drive no joint"):
+        load_hand_spec(folder)
+
+
+def test_an_included_file_is_part_of_the_model(tmp_path):
+    folder = _copy(tmp_path)
+    (folder / "extra.xml").write_text('<mujoco><option timestep="0.002"/></mujoco>')
+    before = load_hand_spec(folder).model_sha256
+    _edit_mjcf(folder, "<worldbody>", '<include file="extra.xml"/>\n  <worldbody>')
+    with_include = load_hand_spec(folder).model_sha256
+    (folder / "extra.xml").write_text('<mujoco><option timestep="0.001"/></mujoco>')
+    assert len({before, with_include, load_hand_spec(folder).model_sha256}) == 3
