@@ -77,6 +77,10 @@ def run_pipeline(
     workdir.mkdir(parents=True, exist_ok=True)
     releases_dir = releases_folder(config, releases_dir)
     selected = list(config.pipeline.stages if stages is None else stages)
+    for name in selected:  # a bad hand folder is found now, not after the object stage
+        preflight = get_stage(name).preflight
+        if preflight is not None:
+            preflight(config)
     summary = PipelineSummary()
     with workdir_lock(workdir), RunLog.create(workdir) as runlog:
         if stages is None:

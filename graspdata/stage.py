@@ -128,6 +128,9 @@ class Stage:
     line: Callable[[Any, float], StageLine]
     status: Callable[[StatusContext], StageStatus]
     spinner: bool = False  # no per-task bar of its own: the runner shows a spinner
+    # Cheap checks of what the stage needs besides earlier stages' outputs (a hand folder),
+    # run by the runner before any stage starts; it raises a ``StageInputError``.
+    preflight: Callable[[PipelineConfig], None] | None = None
 
 
 def combine_counts(done: int, pending: int, stale: int, failed: int) -> str:

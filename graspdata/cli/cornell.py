@@ -145,6 +145,11 @@ def _print_summary(result: SplitBenchmark, target: Path) -> None:
             ),
             highlight=False,
         )
+    for image_id, problem in (benchmark.notes.get("unreadable_files") or {}).items():
+        console.print(
+            styled(f"{benchmark.name}: image {image_id} left out", "yellow", f": {problem}"),
+            highlight=False,
+        )
     for key in ("empty_tasks", "fewer_objects_than_tasks"):
         if key in benchmark.notes:
             note = f": {benchmark.notes[key]}"

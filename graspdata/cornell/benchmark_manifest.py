@@ -13,10 +13,18 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
-from graspdata.release.manifest_model import SEMVER, Count, Name, NonEmpty, _Model, parse_model
+from graspdata.release.manifest_model import (
+    SEMVER,
+    Count,
+    Name,
+    NonEmpty,
+    Sha256,
+    _Model,
+    parse_model,
+)
 
 MANIFEST_KIND = "cornell-benchmark"
-MANIFEST_FORMAT_VERSION = "1.0.0"
+MANIFEST_FORMAT_VERSION = "1.1.0"
 
 
 class TaskFacts(_Model):
@@ -62,6 +70,14 @@ class BenchmarkSource(_Model):
     round_to_pixels: bool
     nan_rectangles_skipped: Count
     images_with_nan_rectangles: list[Count]
+    labels_sha256: Annotated[
+        Sha256 | None,
+        Field(
+            description="the tasks' images, hashed: per image (id order) its id, z.txt object "
+            "and category and the sha256 of its positive rectangle file; a reader recomputes "
+            "it from the source it is given (since format 1.1.0)"
+        ),
+    ] = None
 
 
 class BenchmarkManifest(_Model):

@@ -30,7 +30,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata import __version__
-from graspdata.atomic import atomic_dir, sha256_file, write_json_atomic
+from graspdata.atomic import atomic_dir, sha256_bytes, sha256_file, sha256_json, write_json_atomic
 from graspdata.cornell.benchmark_manifest import (
     MANIFEST_FORMAT_VERSION,
     MANIFEST_KIND,
@@ -116,6 +116,8 @@ class ImageRecord:
     image_id: int
     opening_widths: tuple[float, ...]
     label: ObjectLabel | None
+    # (reason, detail) when its files cannot be read (``CornellSource.file_problem``)
+    file_problem: tuple[str, str] | None = None
 
 
 # --- train / validation split ---------------------------------------------------------
@@ -170,12 +172,13 @@ def split_benchmark(
 
 
 def collect_images(source: CornellSource) -> list[ImageRecord]:
-    """Opening widths of the positive rectangles and the label of every image."""
+    """Opening widths of the positive rectangles, the label and the file check of every image."""
     return [
         ImageRecord(
             image_id,
             tuple(r.opening_width for r in source.rectangles(image_id).rectangles),
             source.label(image_id),
+            source.file_problem(image_id),
         )
         for image_id in source.image_ids
     ]
@@ -437,20 +440,40 @@ def build_benchmark(
     if name in ("shape", "object"):
         source.require_labels(f"the {name} benchmark")
     images = collect_images(source) if images is None else images
-    # An image without a positive rectangle has an all-zero quality map and fails every
-    # rectangle metric: no benchmark keeps it.
-    usable = [image for image in images if image.opening_widths]
-    without_positives = tuple(image.image_id for image in images if not image.opening_widths)
+    usable, unusable, problems = _usable_images(images)
     if name in WIDTH_TASKS:
         benchmark = width_benchmark(usable, WIDTH_TASKS[name], name)
     elif name == "object":
         benchmark = object_benchmark(usable, OBJECT_TASKS, name)
     else:
         benchmark = shape_benchmark(usable, shape_map or load_shape_map(), name)
-    if without_positives:
-        excluded = {"no positive rectangle": without_positives, **benchmark.excluded}
-        benchmark = replace(benchmark, excluded=excluded)
+    if unusable:
+        notes = {**benchmark.notes, **({"unreadable_files": problems} if problems else {})}
+        excluded = {**unusable, **benchmark.excluded}
+        benchmark = replace(benchmark, excluded=excluded, notes=notes)
     return split_benchmark(benchmark, seed, train_fraction)
+
+
+def _usable_images(
+    images: Sequence[ImageRecord],
+) -> tuple[list[ImageRecord], dict[str, tuple[int, ...]], dict[str, str]]:
+    """Images every benchmark may use; the others by reason; each unreadable file's problem.
+
+    An image whose files cannot be read would fail mid-training, and one without a
+    positive rectangle has an all-zero quality map that fails every rectangle metric: no
+    benchmark keeps either.
+    """
+    usable, unusable, problems = [], defaultdict(list), {}
+    for image in images:
+        if image.file_problem is not None:
+            reason, detail = image.file_problem
+            unusable[reason].append(image.image_id)
+            problems[f"{image.image_id:04d}"] = detail
+        elif not image.opening_widths:
+            unusable["no positive rectangle"].append(image.image_id)
+        else:
+            usable.append(image)
+    return usable, {reason: tuple(ids) for reason, ids in sorted(unusable.items())}, problems
 
 
 # --- writing --------------------------------------------------------------------------
@@ -519,9 +542,36 @@ def manifest(
             "round_to_pixels": source.round_to_pixels,
             "nan_rectangles_skipped": sum(skipped.values()),
             "images_with_nan_rectangles": sorted(i for i, n in skipped.items() if n),
+            "labels_sha256": labels_sha256(source, _task_images(result)),
         },
         "graspdata_version": __version__,
     }
+
+
+def _task_images(result: SplitBenchmark) -> list[int]:
+    return sorted({image_id for task in result.benchmark.tasks for image_id in task.image_ids})
+
+
+def labels_sha256(source: CornellSource, image_ids: Sequence[int]) -> str:
+    """What a benchmark's tasks hold of its source, hashed: for each image, in id order, its
+    id, its ``z.txt`` object and category, and the sha256 of its positive rectangle file.
+
+    A benchmark read with another source (other labels behind the same image ids) is
+    refused: ``graspdata.cornell.stream.benchmark_experiences`` recomputes it.
+    """
+    entries = []
+    for image_id in image_ids:
+        label = source.label(image_id)
+        positives = source.files(image_id).positives
+        entries.append(
+            [
+                image_id,
+                None if label is None else label.object_id,
+                None if label is None else label.category,
+                sha256_bytes(positives.read_bytes()),
+            ]
+        )
+    return sha256_json(entries)
 
 
 def _label_file(source: CornellSource, source_label: str | None) -> str | None:

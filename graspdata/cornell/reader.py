@@ -392,6 +392,33 @@ class CornellSource:
         except ValueError as error:
             raise CornellFormatError(f"{self.files(image_id).point_cloud}: {error}") from None
 
+    def file_problem(self, image_id: int) -> tuple[str, str] | None:
+        """Why an image's files cannot be read, as ``(reason, detail)``; None when they can.
+
+        Cheap enough to run on every image when a benchmark is built (the PNG's chunk
+        checksums, the point cloud's header and line count, no pixel or float parsing),
+        so a missing or truncated file leaves its image out then, not mid-training.
+        """
+        files = self.files(image_id)
+        try:
+            with Image.open(files.rgb) as image:
+                image.verify()
+        except (OSError, SyntaxError) as error:
+            return "unreadable RGB image", f"{files.rgb.name}: {error}"
+        if files.point_cloud is None:
+            return "no point cloud", f"{image_stem(image_id)}.txt missing"
+        try:
+            header, data_text = _split_pcd(files.point_cloud)
+        except CornellFormatError as error:
+            return "unreadable point cloud", str(error)
+        declared = header.get("POINTS", [""])[0]
+        lines = data_text.count("\n") + (0 if data_text.endswith("\n") or not data_text else 1)
+        if declared.isdigit() and lines < int(declared):
+            return "truncated point cloud", (
+                f"{files.point_cloud.name}: POINTS {declared}, {lines} data lines"
+            )
+        return None
+
     def label(self, image_id: int) -> ObjectLabel | None:
         """The ``z.txt`` entry of an image, ``None`` without one."""
         return None if self.labels is None else self.labels.get(image_id)

@@ -103,6 +103,8 @@ def _benchmark_warnings(benchmark: Benchmark) -> list[str]:
     if unmapped:
         listed = ", ".join(f"{category} ({n})" for category, n in unmapped.items())
         warnings.append(f"{benchmark.name}: categories without a shape, images left out: {listed}")
+    for image_id, problem in (notes.get("unreadable_files") or {}).items():
+        warnings.append(f"{benchmark.name}: image {image_id} left out: {problem}")
     for key in ("empty_tasks", "fewer_objects_than_tasks"):
         if key in notes:
             warnings.append(f"{benchmark.name}: {key}: {notes[key]}")

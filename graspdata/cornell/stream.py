@@ -28,6 +28,7 @@ from torch.utils.data import Dataset
 
 from graspdata.cornell.benchmarks import (
     MANIFEST,
+    labels_sha256,
     read_task_table,
     split_ids,
     split_seed,
@@ -304,6 +305,7 @@ def benchmark_experiences(
     seed = info["seed"] if seed is None else seed
     table = read_task_table(benchmark_dir)
     members = {"train": task_image_ids(table, "train"), "val": task_image_ids(table, "val")}
+    _check_source(source, benchmark_dir, info, table)
     experiences = []
     for task in info["tasks"]:
         index, name = task["index"], task["name"]
@@ -320,6 +322,25 @@ def benchmark_experiences(
             )
         )
     return experiences
+
+
+def _check_source(
+    source: CornellSource, benchmark_dir: Path, info: dict[str, Any], table: Any
+) -> None:
+    """The source holds the images and labels the benchmark was built from."""
+    expected = (info.get("source") or {}).get("labels_sha256")
+    image_ids = sorted(set(table.column("image_id").to_pylist()))
+    missing = sorted(set(image_ids) - set(source.image_ids))
+    if missing:
+        raise CornellFormatError(
+            f"{source.root} lacks images {missing[:5]} of the benchmark {benchmark_dir}"
+        )
+    if expected is not None and labels_sha256(source, image_ids) != expected:
+        built_from = (info.get("source") or {}).get("root")
+        raise CornellFormatError(
+            f"{source.root} is not the source the benchmark {benchmark_dir} was built from: "
+            f"its labels or rectangles of the same image ids differ (built from {built_from})"
+        )
 
 
 def _benchmark_manifest(benchmark_dir: Path) -> dict[str, Any]:

@@ -42,6 +42,24 @@ def get_hand(name: str = DEFAULT_HAND) -> HandSpec:
     return hand
 
 
+def require_hand(name: str, section: str, sampling: bool = False) -> HandSpec:
+    """Hand ``name`` for the config section ``[section]``, or one ``StageInputError``.
+
+    With ``sampling`` it must have its ``grasp_roles.json``.
+    """
+    from graspdata.stage import StageInputError
+
+    try:
+        hand = get_hand(name)
+        if sampling:
+            hand.require_grasp_roles()
+    except KeyError as error:
+        raise StageInputError(f"[{section}] hand: {error.args[0]}") from None
+    except ValueError as error:
+        raise StageInputError(f"[{section}] hand {name!r}: {error}") from None
+    return hand
+
+
 def __getattr__(name: str) -> object:
     """``HandSpec`` and ``JointCoupling`` on first use, so the package imports no MuJoCo."""
     if name in ("HandSpec", "JointCoupling"):
@@ -59,4 +77,5 @@ __all__ = [
     "available_hands",
     "get_hand",
     "hand_folders",
+    "require_hand",
 ]

@@ -19,9 +19,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path, sha256_json
-from graspdata.config import SampleStageConfig
+from graspdata.config import PipelineConfig, SampleStageConfig
 from graspdata.executors import Executor
-from graspdata.hands import HandSpec, get_hand
+from graspdata.hands import HandSpec, get_hand, require_hand
 from graspdata.hands.collision import PregraspCollisionChecker
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.processing import CLOUD_NAME
@@ -254,4 +254,9 @@ def _status(ctx: StatusContext) -> StageStatus:
     return StageStatus("sample", state, done, pending, stale, failed, detail)
 
 
-STAGE = Stage("sample", _run, _line, _status)
+def _preflight(config: PipelineConfig) -> None:
+    """The configured hand loads and can be sampled (it has its grasp roles)."""
+    require_hand(config.sample.hand, "sample", sampling=True)
+
+
+STAGE = Stage("sample", _run, _line, _status, preflight=_preflight)

@@ -13,11 +13,12 @@ from pathlib import Path
 
 from graspdata.config import PipelineConfig, TactileStageConfig
 from graspdata.executors import Executor
-from graspdata.hands import get_hand
+from graspdata.hands import get_hand, require_hand
 from graspdata.release.publish import publication_state
 from graspdata.stage import (
     Stage,
     StageContext,
+    StageInputError,
     StageLine,
     StageStatus,
     StatusContext,
@@ -196,4 +197,13 @@ def _status(ctx: StatusContext) -> StageStatus:
     return StageStatus("tactile", state, done, pending, stale, failed, detail)
 
 
-STAGE = Stage("tactile", _run, _line, _status)
+def _preflight(config: PipelineConfig) -> None:
+    """The configured hand loads and has the touch sensors' layout."""
+    hand = require_hand(tactile_settings(config).hand, "tactile")
+    try:
+        require_taxel_layout(hand)
+    except ValueError as error:
+        raise StageInputError(str(error)) from None
+
+
+STAGE = Stage("tactile", _run, _line, _status, preflight=_preflight)

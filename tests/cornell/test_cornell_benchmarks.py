@@ -215,3 +215,29 @@ def test_rebuilding_with_the_same_seed_is_byte_identical(source, tmp_path):
     second = write_benchmark(build_benchmark("width10", source, seed=9), source, tmp_path / "b")
     assert (first / "manifest.json").read_bytes() == (second / "manifest.json").read_bytes()
     assert pq.read_table(first / "tasks.parquet").equals(pq.read_table(second / "tasks.parquet"))
+
+
+def _image_file(root, image_id, suffix):
+    return next(root.rglob(f"pcd{image_id:04d}{suffix}"))
+
+
+def test_images_with_unreadable_files_are_left_out_when_built(cornell_root):
+    """A missing or truncated point cloud, a truncated PNG: named at build, not mid-training."""
+    _image_file(cornell_root, 197, ".txt").unlink()
+    png = _image_file(cornell_root, 199, "r.png")
+    png.write_bytes(png.read_bytes()[:60])
+    cloud = _image_file(cornell_root, 205, ".txt")
+    text = cloud.read_text()
+    cloud.write_text(text[: len(text) // 2])
+    result = build_benchmark("width5", open_cornell(cornell_root), seed=1)
+    excluded = result.benchmark.excluded
+    assert excluded["no point cloud"] == (197,)
+    assert excluded["unreadable RGB image"] == (199,)
+    assert excluded["truncated point cloud"] == (205,)
+    assert excluded["no positive rectangle"] == (201,)
+    used = {i for task in result.benchmark.tasks for i in task.image_ids}
+    assert not used & {197, 199, 201, 205}
+    problems = result.benchmark.notes["unreadable_files"]
+    assert problems["0197"] == "pcd0197.txt missing"
+    assert problems["0205"].startswith("pcd0205.txt: POINTS ")
+    assert problems["0199"].startswith("pcd0199r.png: ")

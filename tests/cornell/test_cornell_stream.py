@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -165,3 +166,21 @@ def test_dataset_arguments_are_checked(source):
         CornellTaskDataset(source, [197])[1]
     with pytest.raises(ValueError):
         Augmentation(zoom_range=(0.0, 1.0))
+
+
+def test_a_benchmark_refuses_a_source_with_other_labels(cornell_root, tmp_path):
+    import json
+    import shutil
+
+    source = open_cornell(cornell_root)
+    written = write_benchmark(build_benchmark("object", source, seed=2), source, tmp_path / "out")
+    assert len(benchmark_experiences(source, written, with_depth=False)) == 10
+    other = Path(shutil.copytree(cornell_root, tmp_path / "other"))
+    labels = (other / "z.txt").read_text().replace(" 3 mug ", " 5 mug ")  # same ids, other objects
+    (other / "z.txt").write_text(labels)
+    with pytest.raises(CornellFormatError, match="is not the source the benchmark .* built from"):
+        benchmark_experiences(open_cornell(other), written)
+    manifest = json.loads((written / "manifest.json").read_text())
+    del manifest["source"]["labels_sha256"]  # a benchmark built before format 1.1.0
+    (written / "manifest.json").write_text(json.dumps(manifest))
+    assert len(benchmark_experiences(open_cornell(other), written, with_depth=False)) == 10

@@ -218,3 +218,25 @@ def test_an_included_file_is_part_of_the_model(tmp_path):
     with_include = load_hand_spec(folder).model_sha256
     (folder / "extra.xml").write_text('<mujoco><option timestep="0.001"/></mujoco>')
     assert len({before, with_include, load_hand_spec(folder).model_sha256}) == 3
+
+
+def test_a_broken_hand_stops_the_run_before_the_object_stage(tmp_path, monkeypatch):
+    from graspdata.pipeline import run_pipeline
+    from graspdata.stage import StageInputError
+
+    folder = _copy(tmp_path, "myhand")
+    _edit_metadata(folder, lambda m: m.update(name="myhand", palm_site="palmx"))
+    monkeypatch.setenv(HAND_PATH_VARIABLE, str(folder))
+    get_hand.cache_clear()
+    config = PipelineConfig.model_validate(
+        {
+            "pipeline": {"name": "mine", "stages": ["objects", "sample"]},
+            "objects": {"sets": [{"source": "ycb-like", "count": 1}]},
+            "sample": {"hand": "myhand"},
+        }
+    )
+    work = tmp_path / "work"
+    with pytest.raises(StageInputError, match=r"\[sample\] hand 'myhand': .*palm_site: 'palmx'"):
+        run_pipeline(config, work, executor_kind="inline", show_progress=False)
+    assert not (work / "objects").exists() and not (work / "logs").exists()
+    get_hand.cache_clear()
