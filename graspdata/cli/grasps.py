@@ -132,7 +132,8 @@ def simulate(
         soft_wrap=True,
         highlight=False,
     )
-    by_family = format_success_by_family(success_by_family(workdir))
+    ran = {outcome.object_id for outcome in summary.outcomes}
+    by_family = format_success_by_family(success_by_family(workdir, ran))
     out.print(f"success by family: {by_family}", soft_wrap=True, highlight=False)
     if summary.audit is not None:
         out.print(format_audit(summary.audit), soft_wrap=True, highlight=False)

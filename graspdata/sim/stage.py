@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -182,12 +183,18 @@ def build_trials(
     return summary
 
 
-def success_by_family(workdir: Path) -> dict[str, tuple[int, int]]:
-    """(successful trials, trials) per object family, from the workdir's trial files."""
+def success_by_family(
+    workdir: Path, object_ids: Collection[str] | None = None
+) -> dict[str, tuple[int, int]]:
+    """(successful trials, trials) per object family, from the workdir's trial files.
+
+    ``object_ids``: only these objects (a run's outcomes), so the trial file an earlier run
+    left for an object whose simulation failed now is not counted.
+    """
     totals: dict[str, tuple[int, int]] = {}
     for record in read_records(workdir):
         path = trials_dir(workdir) / f"{record['object_id']}.parquet"
-        if not path.is_file():
+        if not path.is_file() or (object_ids is not None and record["object_id"] not in object_ids):
             continue
         success = pq.read_table(path, columns=["success"]).column("success").to_numpy()
         done, count = totals.get(record["family"], (0, 0))
@@ -292,7 +299,9 @@ def _run(ctx: StageContext) -> SimulateStageSummary:
     )
     log.info(
         "simulate: success by family: %s",
-        format_success_by_family(success_by_family(ctx.workdir)),
+        format_success_by_family(
+            success_by_family(ctx.workdir, {o.object_id for o in result.outcomes})
+        ),
     )
     if config.simulate.audit_trials:
         from graspdata.sim.audit import format_audit, format_hold_audit

@@ -154,6 +154,11 @@ def test_success_is_reported_per_family(workdir):
     totals = success_by_family(workdir)
     assert totals == {"mesh": (sum(r["success"] for r in rows), len(rows))}
     assert format_success_by_family(totals).startswith(f"mesh {totals['mesh'][0]}/24 (")
+    some = sorted({r["object_id"] for r in rows})[:1]  # only the objects a run simulated
+    counted = [r for r in rows if r["object_id"] in some]
+    assert success_by_family(workdir, some) == {
+        "mesh": (sum(r["success"] for r in counted), len(counted))
+    }
 
 
 def test_label_audit_is_written_and_counted(workdir, tmp_path):
