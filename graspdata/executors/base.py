@@ -30,10 +30,18 @@ class TaskResult(Generic[R]):
         return self.error is None
 
 
+DESCRIPTION_MAX_CHARS = 500
+
+
 def describe_exception(exc: BaseException) -> str:
-    """One-line description of an exception for tables and logs."""
-    text = str(exc).strip().splitlines()
-    message = text[0] if text else ""
+    """One-line description of an exception for tables and logs.
+
+    Every line of the message, joined: MuJoCo's XML errors put the file and the element on
+    the lines after "XML parse error 6:". Cut at ``DESCRIPTION_MAX_CHARS``.
+    """
+    message = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+    if len(message) > DESCRIPTION_MAX_CHARS:
+        message = message[: DESCRIPTION_MAX_CHARS - 1] + "…"
     return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
 
 

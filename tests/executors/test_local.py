@@ -88,3 +88,16 @@ def test_a_pool_found_broken_at_submit_loses_no_task(monkeypatch):
     assert sorted(results) == list(range(8))
     assert all(r.ok and r.value == abs(i - 4) for i, r in results.items())
     assert _PoolBrokenAtSubmit.pools_made >= 2
+
+
+def test_a_failure_keeps_every_line_of_its_message():
+    """MuJoCo's XML errors name the file and element after their first line."""
+    from graspdata.executors import describe_exception
+
+    error = ValueError("XML parse error 6:\nError=XML_ERROR_MISMATCHED_ELEMENT\n  Line=3 hand.xml")
+    assert describe_exception(error) == (
+        "ValueError: XML parse error 6: Error=XML_ERROR_MISMATCHED_ELEMENT Line=3 hand.xml"
+    )
+    assert describe_exception(KeyError()) == "KeyError"
+    long = describe_exception(RuntimeError("x" * 2000))
+    assert len(long) == len("RuntimeError: ") + 500 and long.endswith("…")
