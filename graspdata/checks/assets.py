@@ -142,19 +142,20 @@ def check_assets(
         message = f"root_body {hand.root_body!r} is not a body of the model"
         report.add("assets", hand.mjcf, message)
     _check_hand_limits(model, hand, report)
-    check_hand_folder(root, hand.mjcf, hand.name, hand.model_sha256, report)
+    check_hand_folder(root, manifest.layout.hand, hand.name, hand.model_sha256, report)
 
 
 def check_hand_folder(
-    root: Path, mjcf: str, name: str, model_sha256: str, report: CheckReport
+    root: Path, hand_dir: str, name: str, model_sha256: str, report: CheckReport
 ) -> None:
-    """The release's hand folder loads as a hand, as replay and evaluation will load it:
-    ``hand.json`` and ``grasp_roles.json`` match their schemas and the MJCF, and it is
-    the manifest's hand (every release kind that ships a hand checks it with this)."""
+    """The release's hand folder ``hand_dir`` loads as a hand, as replay and evaluation
+    will load it: ``hand.json`` and ``grasp_roles.json`` match their schemas and the MJCF
+    (which may sit in a subfolder), and it is the manifest's hand (every release kind that
+    ships a hand checks it with this)."""
     from graspdata.hands.spec import GRASP_ROLES_FILE, HAND_METADATA_FILE, load_hand_spec
 
-    folder = (root / mjcf).parent
-    where = f"{Path(mjcf).parent.as_posix()}/{HAND_METADATA_FILE}"
+    folder = root / hand_dir
+    where = f"{Path(hand_dir).as_posix()}/{HAND_METADATA_FILE}"
     try:
         spec = load_hand_spec(folder)
     except (ValueError, KeyError, OSError) as error:
@@ -164,7 +165,7 @@ def check_hand_folder(
             message = f"{type(error).__name__}: {error.strerror or error}"
             named = Path(str(error.filename or "")).name
         if GRASP_ROLES_FILE in named and HAND_METADATA_FILE not in named:
-            where = f"{Path(mjcf).parent.as_posix()}/{GRASP_ROLES_FILE}"
+            where = f"{Path(hand_dir).as_posix()}/{GRASP_ROLES_FILE}"
         report.add("assets", where, f"the hand folder does not load: {message}")
         return
     if (spec.name, spec.model_sha256) != (name, model_sha256):

@@ -315,7 +315,9 @@ def _check_assets(root: Path, manifest: TactileManifest, report: CheckReport) ->
             report.add("assets", file, f"MuJoCo cannot load it: {str(error).splitlines()[0]}")
             continue
         if key == "mjcf":
-            check_hand_folder(root, file, manifest.hand.name, manifest.hand.model_sha256, report)
+            check_hand_folder(
+                root, layout.HAND_DIR, manifest.hand.name, manifest.hand.model_sha256, report
+            )
         if key == "tactile_mjcf":
             sites = {model.site(i).name for i in range(model.nsite)}
             absent = [n for n in manifest.sensors.taxels.names if n not in sites]

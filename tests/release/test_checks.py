@@ -222,3 +222,22 @@ def test_edited_trial_parameters_are_named(release_copy):
     assert _messages(check_release(release_copy), "hand") == [
         "trial_params.json: params do not match their params_sha256"
     ]
+
+
+def test_a_hand_whose_mjcf_sits_in_a_subfolder_checks(release_copy):
+    """The hand folder is the manifest's layout.hand, not the MJCF's own folder."""
+    from graspdata.hands.spec import load_hand_spec
+
+    manifest = load_manifest(release_copy)
+    hand_dir = release_copy / manifest["layout"]["hand"]
+    mjcf = release_copy / manifest["hand"]["mjcf"]
+    (hand_dir / "mjcf").mkdir()
+    mjcf.rename(hand_dir / "mjcf" / mjcf.name)
+    metadata = json.loads((hand_dir / "hand.json").read_text())
+    metadata["mjcf"] = f"mjcf/{mjcf.name}"
+    (hand_dir / "hand.json").write_text(json.dumps(metadata))
+    manifest["hand"]["mjcf"] = f"{manifest['layout']['hand']}/mjcf/{mjcf.name}"
+    manifest["hand"]["model_sha256"] = load_hand_spec(hand_dir).model_sha256
+    save_manifest(release_copy, manifest)
+    report = check_release(release_copy)
+    assert report.ok, "\n".join(report.lines())
