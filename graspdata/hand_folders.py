@@ -29,20 +29,39 @@ class HandFolderError(ValueError):
 
 
 def hand_folders() -> dict[str, Path]:
-    """Name -> folder of every hand: the shipped ones, then ``GRASPDATA_HAND_PATH``'s."""
+    """Name -> folder of every hand: the shipped ones, then ``GRASPDATA_HAND_PATH``'s.
+
+    An entry without a readable ``hand.json`` is left out (``hand_path_problems`` says
+    why, and a lookup of a name that is not found reports it), so a stale entry does not
+    stop the other hands. An entry that takes a registered hand's name is an error.
+    """
+    return _scan()[0]
+
+
+def hand_path_problems() -> list[str]:
+    """Why entries of ``GRASPDATA_HAND_PATH`` were left out."""
+    return _scan()[1]
+
+
+def _scan() -> tuple[dict[str, Path], list[str]]:
     folders = dict(SHIPPED_HANDS)
+    problems = []
     for entry in os.environ.get(HAND_PATH_VARIABLE, "").split(os.pathsep):
         if not entry.strip():
             continue
         folder = Path(entry).expanduser().resolve()
-        name = _declared_name(folder)
+        try:
+            name = _declared_name(folder)
+        except HandFolderError as error:
+            problems.append(str(error))
+            continue
         if name in folders and folders[name] != folder:
             raise HandFolderError(
                 f"{HAND_PATH_VARIABLE}: {folder} names its hand {name!r}, which is already "
                 f"the hand in {folders[name]}; give it another name in its {HAND_METADATA_FILE}"
             )
         folders[name] = folder
-    return folders
+    return folders, problems
 
 
 def _declared_name(folder: Path) -> str:
@@ -65,8 +84,10 @@ def available_hands() -> tuple[str, ...]:
 
 
 def unknown_hand_message(name: str) -> str:
-    """What to say of a hand name that is not registered."""
-    return (
-        f"unknown hand {name!r}; available: {', '.join(available_hands())} (a hand folder "
+    """What to say of a hand name that is not registered (and of unreadable path entries)."""
+    folders, problems = _scan()
+    message = (
+        f"unknown hand {name!r}; available: {', '.join(sorted(folders))} (a hand folder "
         f"of your own: list it in {HAND_PATH_VARIABLE})"
     )
+    return "; ".join([message, *problems])

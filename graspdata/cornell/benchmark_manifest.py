@@ -73,9 +73,9 @@ class BenchmarkSource(_Model):
     labels_sha256: Annotated[
         Sha256 | None,
         Field(
-            description="the tasks' images, hashed: per image (id order) its id, z.txt object "
-            "and category and the sha256 of its positive rectangle file; a reader recomputes "
-            "it from the source it is given (since format 1.1.0)"
+            description="the tasks' images, hashed: per image (id order) its id, its positive "
+            "rectangles' exact corners and NaN count, and for Shape and Object its z.txt object "
+            "and category; a reader recomputes it from the source it is given (format 1.1.0)"
         ),
     ] = None
 

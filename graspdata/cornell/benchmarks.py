@@ -30,13 +30,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata import __version__
-from graspdata.atomic import atomic_dir, sha256_bytes, sha256_file, sha256_json, write_json_atomic
+from graspdata.atomic import atomic_dir, sha256_file, sha256_json, write_json_atomic
 from graspdata.cornell.benchmark_manifest import (
     MANIFEST_FORMAT_VERSION,
     MANIFEST_KIND,
     parse_benchmark_manifest,
 )
-from graspdata.cornell.reader import CornellSource, ObjectLabel
+from graspdata.cornell.reader import CornellSource, ObjectLabel, read_rectangles
 from graspdata.schemas import arrow_schema
 from graspdata.stage import StageInputError
 
@@ -542,7 +542,7 @@ def manifest(
             "round_to_pixels": source.round_to_pixels,
             "nan_rectangles_skipped": sum(skipped.values()),
             "images_with_nan_rectangles": sorted(i for i, n in skipped.items() if n),
-            "labels_sha256": labels_sha256(source, _task_images(result)),
+            "labels_sha256": labels_sha256(source, _task_images(result), benchmark.name),
         },
         "graspdata_version": __version__,
     }
@@ -552,25 +552,28 @@ def _task_images(result: SplitBenchmark) -> list[int]:
     return sorted({image_id for task in result.benchmark.tasks for image_id in task.image_ids})
 
 
-def labels_sha256(source: CornellSource, image_ids: Sequence[int]) -> str:
+def labels_sha256(source: CornellSource, image_ids: Sequence[int], benchmark: str) -> str:
     """What a benchmark's tasks hold of its source, hashed: for each image, in id order, its
-    id, its ``z.txt`` object and category, and the sha256 of its positive rectangle file.
+    id, its positive rectangles (the file's exact corners, NaN ones counted) and, for the
+    benchmarks that use them (Shape, Object), its ``z.txt`` object and category.
 
-    A benchmark read with another source (other labels behind the same image ids) is
-    refused: ``graspdata.cornell.stream.benchmark_experiences`` recomputes it.
+    Parsed values, not bytes, so line endings and the reader's rounding do not matter. A
+    benchmark read with another source (other data behind the same image ids) is refused:
+    ``graspdata.cornell.stream.benchmark_experiences`` recomputes it.
     """
+    uses_labels = benchmark in ("shape", "object")
     entries = []
     for image_id in image_ids:
-        label = source.label(image_id)
-        positives = source.files(image_id).positives
-        entries.append(
-            [
-                image_id,
-                None if label is None else label.object_id,
-                None if label is None else label.category,
-                sha256_bytes(positives.read_bytes()),
-            ]
-        )
+        positives = read_rectangles(source.files(image_id).positives, round_to_pixels=False)
+        entry: list[Any] = [
+            image_id,
+            [rectangle.points.tolist() for rectangle in positives.rectangles],
+            positives.skipped_nan,
+        ]
+        if uses_labels:
+            label = source.label(image_id)
+            entry += [None, None] if label is None else [label.object_id, label.category]
+        entries.append(entry)
     return sha256_json(entries)
 
 

@@ -411,12 +411,20 @@ class CornellSource:
             header, data_text = _split_pcd(files.point_cloud)
         except CornellFormatError as error:
             return "unreadable point cloud", str(error)
-        declared = header.get("POINTS", [""])[0]
+        declared = header.get("POINTS")
+        if declared is None:
+            return None  # the reader takes a cloud without a POINTS line as it is
+        if len(declared) != 1 or not declared[0].isdigit():
+            return "unreadable point cloud", f"{files.point_cloud.name}: POINTS {declared}"
+        points = int(declared[0])
         lines = data_text.count("\n") + (0 if data_text.endswith("\n") or not data_text else 1)
-        if declared.isdigit() and lines < int(declared):
-            return "truncated point cloud", (
-                f"{files.point_cloud.name}: POINTS {declared}, {lines} data lines"
-            )
+        if lines < points:  # rare: count the values, as a line may hold several points
+            values = len(data_text.split())
+            fields = len(header.get("FIELDS", [])) or 1
+            if values < points * fields:
+                return "truncated point cloud", (
+                    f"{files.point_cloud.name}: POINTS {points}, {values} values of {fields} fields"
+                )
         return None
 
     def label(self, image_id: int) -> ObjectLabel | None:

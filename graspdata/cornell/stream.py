@@ -335,7 +335,7 @@ def _check_source(
         raise CornellFormatError(
             f"{source.root} lacks images {missing[:5]} of the benchmark {benchmark_dir}"
         )
-    if expected is not None and labels_sha256(source, image_ids) != expected:
+    if expected is not None and labels_sha256(source, image_ids, info["benchmark"]) != expected:
         built_from = (info.get("source") or {}).get("root")
         raise CornellFormatError(
             f"{source.root} is not the source the benchmark {benchmark_dir} was built from: "

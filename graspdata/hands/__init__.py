@@ -42,6 +42,23 @@ def get_hand(name: str = DEFAULT_HAND) -> HandSpec:
     return hand
 
 
+def get_hand_of_run(name: str, model_sha256: str | None) -> HandSpec:
+    """Hand ``name`` in a worker, refused unless it is the model the run's driver loaded.
+
+    A worker resolves a hand by name from its own environment: on a Ray node whose
+    ``GRASPDATA_HAND_PATH`` lists another folder of that name, it would simulate another
+    model under the driver's hash. None: no hash to compare (a job made by hand).
+    """
+    hand = get_hand(name)
+    if model_sha256 is not None and hand.model_sha256 != model_sha256:
+        raise HandFolderError(
+            f"hand {name!r} in this worker ({hand.folder}) has model sha256 "
+            f"{hand.model_sha256[:12]}…, the run's has {model_sha256[:12]}…: list the same "
+            f"hand folder in {HAND_PATH_VARIABLE} on every node"
+        )
+    return hand
+
+
 def require_hand(name: str, section: str, sampling: bool = False) -> HandSpec:
     """Hand ``name`` for the config section ``[section]``, or one ``StageInputError``.
 
@@ -76,6 +93,7 @@ __all__ = [
     "JointCoupling",
     "available_hands",
     "get_hand",
+    "get_hand_of_run",
     "hand_folders",
     "require_hand",
 ]

@@ -10,6 +10,7 @@ cannot drift apart from what MuJoCo simulates.
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -437,10 +438,13 @@ def _descends_from(model: mujoco.MjModel, body_id: int, ancestor_id: int) -> boo
 
 
 def model_input_files(mjcf_path: Path) -> list[Path]:
-    """The files besides the MJCF that MuJoCo compiles the hand from, sorted, resolved.
+    """The files besides the MJCF that MuJoCo compiles the hand from, sorted.
 
     Files ``<include>`` names (recursively, relative to the main MJCF, as MuJoCo resolves
-    them) and the meshes, textures, height fields and skins the model loads.
+    them) and the meshes, textures (cube faces too), height fields and skins the model
+    loads. Paths are normalised but links not followed, so a link inside the folder
+    counts as inside. A model attached from another file (``<model file=...>``) is
+    refused: its assets resolve against that file, which this does not follow.
     """
     import xml.etree.ElementTree as ElementTree
 
@@ -448,20 +452,34 @@ def model_input_files(mjcf_path: Path) -> list[Path]:
     files: set[Path] = set()
     pending = [mjcf_path]
     while pending:
-        for element in ElementTree.parse(pending.pop()).getroot().iter("include"):
-            included = (base / element.get("file", "")).resolve()
+        root = ElementTree.parse(pending.pop()).getroot()
+        for element in root.iter("model"):
+            if element.get("file"):
+                raise HandFolderError(
+                    f"{mjcf_path}: <model file={element.get('file')!r}> attaches another "
+                    "model file; a hand folder's MJCF must be one model (use <include>)"
+                )
+        for element in root.iter("include"):
+            included = _normal(base / element.get("file", ""))
             if included not in files:
                 files.add(included)
                 pending.append(included)
     spec = mujoco.MjSpec.from_file(str(mjcf_path))
     for directory, items in (
         (spec.meshdir, spec.meshes),
-        (spec.texturedir, spec.textures),
         (spec.meshdir, spec.hfields),
         (spec.meshdir, spec.skins),
     ):
-        files.update((base / directory / item.file).resolve() for item in items if item.file)
+        files.update(_normal(base / directory / item.file) for item in items if item.file)
+    for texture in spec.textures:
+        names = [texture.file, *texture.cubefiles]
+        files.update(_normal(base / spec.texturedir / name) for name in names if name)
     return sorted(files)
+
+
+def _normal(path: Path) -> Path:
+    """An absolute path with ``..`` folded but links kept (``os.path.normpath``)."""
+    return Path(os.path.normpath(path.absolute()))
 
 
 def _check_assets_inside(mjcf_path: Path, folder: Path) -> None:
@@ -469,7 +487,7 @@ def _check_assets_inside(mjcf_path: Path, folder: Path) -> None:
 
     A release copies the folder; a file outside it would not travel with the grasps.
     """
-    inside = folder.resolve()
+    inside = _normal(folder)
     for path in model_input_files(mjcf_path):
         if not path.is_relative_to(inside):
             raise HandFolderError(
@@ -486,7 +504,7 @@ def model_files_sha256(folder: Path, metadata_path: Path, mjcf_path: Path) -> st
     the MJCF alone hashes as before they were counted.
     """
     digest = hashlib.sha256(metadata_path.read_bytes() + mjcf_path.read_bytes())
-    inside = folder.resolve()
+    inside = _normal(folder)
     for path in model_input_files(mjcf_path):
         content = path.read_bytes()
         digest.update(f"\0{path.relative_to(inside).as_posix()}\0{len(content)}\0".encode())

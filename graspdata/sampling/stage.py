@@ -21,7 +21,7 @@ import pyarrow.parquet as pq
 from graspdata.atomic import atomic_path, sha256_json
 from graspdata.config import PipelineConfig, SampleStageConfig
 from graspdata.executors import Executor
-from graspdata.hands import HandSpec, get_hand, require_hand
+from graspdata.hands import HandSpec, get_hand, get_hand_of_run, require_hand
 from graspdata.hands.collision import PregraspCollisionChecker
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.processing import CLOUD_NAME
@@ -63,6 +63,7 @@ class SampleJob:
     config: SampleStageConfig
     seed: int
     out_dir: Path
+    hand_sha256: str | None = None  # the driver's model: a worker with another is refused
 
 
 @dataclass(frozen=True)
@@ -122,7 +123,7 @@ def candidates_to_table(
 def sample_object(job: SampleJob) -> SampleOutcome:
     """Sample one object's candidates unless an up-to-date file exists."""
     start = time.perf_counter()
-    hand = get_hand(job.config.hand)
+    hand = get_hand_of_run(job.config.hand, job.hand_sha256)
     key = sample_cache_key(job, hand)
     target = job.out_dir / f"{job.object_id}.parquet"
     if target.is_file() and read_cache_key(target) == key:
@@ -167,6 +168,7 @@ def build_candidates(
     out_dir = candidates_dir(workdir)
     out_dir.mkdir(parents=True, exist_ok=True)
     records = [r for r in read_records(workdir) if r["status"] != "rejected"]
+    hand_sha256 = get_hand(config.hand).model_sha256
     jobs = [
         SampleJob(
             r["object_id"],
@@ -175,6 +177,7 @@ def build_candidates(
             config,
             seed,
             out_dir,
+            hand_sha256,
         )
         for r in records
     ]

@@ -28,7 +28,7 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path, sha256_json
 from graspdata.executors import Executor, TaskResult, describe_exception
-from graspdata.hands import get_hand
+from graspdata.hands import get_hand_of_run
 from graspdata.schemas import arrow_schema
 from graspdata.sim.object_trials import SCHEMA_NAME, ObjectTrials, SimulateJob, trial_row
 from graspdata.tasks import run_tasks
@@ -139,7 +139,7 @@ def simulate_chunk(chunk: SimulateChunk) -> ChunkOutcome:
         n, n_success, steps = _counts(target)
         return ChunkOutcome(chunk.object_id, chunk.start, chunk.stop, n, n_success, steps, True, 0)
     job = chunk.job
-    hand = get_hand(job.hand_name)
+    hand = get_hand_of_run(job.hand_name, job.hand_sha256)
     table = pq.read_table(job.candidates_path).slice(chunk.start, chunk.stop - chunk.start)
     trials = _object_trials(chunk, hand)
     params_sha256 = job.params.params_hash()

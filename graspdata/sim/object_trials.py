@@ -36,6 +36,7 @@ class SimulateJob:
     params: SimParams
     penetration: bool
     out_dir: Path
+    hand_sha256: str | None = None  # the driver's model: a worker with another is refused
 
 
 def trial_input(row: dict[str, Any]) -> TrialInput:

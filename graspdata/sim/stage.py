@@ -146,7 +146,14 @@ def build_trials(
             object_dir = objects_dir(workdir) / record["object_id"]
             jobs.append(
                 SimulateJob(
-                    record["object_id"], object_dir, path, hand_name, params, penetration, out_dir
+                    record["object_id"],
+                    object_dir,
+                    path,
+                    hand_name,
+                    params,
+                    penetration,
+                    out_dir,
+                    hand.model_sha256,
                 )
             )
     summary = SimulateStageSummary()

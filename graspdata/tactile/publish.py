@@ -282,7 +282,8 @@ def _build(
     mjcf = copy_hand_files(settings.hand, hand_dir)
     spec = settings.hand.load_mjspec()
     add_taxels(spec, settings.hand)
-    tactile_mjcf = f"{settings.hand.name}_tactile.xml"
+    # beside the hand's MJCF, whose relative mesh and texture paths it keeps
+    tactile_mjcf = (Path(mjcf).parent / f"{settings.hand.name}_tactile.xml").as_posix()
     (hand_dir / tactile_mjcf).write_text(spec.to_xml())
     write_json_atomic(
         root / layout.PARAMS_FILE,

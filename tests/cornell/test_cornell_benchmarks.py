@@ -239,5 +239,23 @@ def test_images_with_unreadable_files_are_left_out_when_built(cornell_root):
     assert not used & {197, 199, 201, 205}
     problems = result.benchmark.notes["unreadable_files"]
     assert problems["0197"] == "pcd0197.txt missing"
-    assert problems["0205"].startswith("pcd0205.txt: POINTS ")
+    assert problems["0205"].startswith("pcd0205.txt: POINTS ")  # fewer values than points
     assert problems["0199"].startswith("pcd0199r.png: ")
+
+
+def test_a_point_cloud_header_without_a_count_leaves_its_image_out(cornell_root):
+    cloud = _image_file(cornell_root, 195, ".txt")
+    text = cloud.read_text()
+    lines = [("POINTS" if line.startswith("POINTS") else line) for line in text.splitlines()]
+    cloud.write_text("\n".join(lines) + "\n")
+    result = build_benchmark("width5", open_cornell(cornell_root), seed=1)
+    assert result.benchmark.excluded["unreadable point cloud"] == (195,)
+
+
+def test_two_points_a_line_are_not_a_truncated_cloud(cornell_root):
+    cloud = _image_file(cornell_root, 196, ".txt")
+    header, _, data = cloud.read_text().partition("DATA ascii\n")
+    rows = data.splitlines()
+    paired = [" ".join(rows[i : i + 2]) for i in range(0, len(rows), 2)]
+    cloud.write_text(header + "DATA ascii\n" + "\n".join(paired) + "\n")
+    assert open_cornell(cornell_root).file_problem(196) is None

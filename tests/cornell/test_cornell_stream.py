@@ -184,3 +184,19 @@ def test_a_benchmark_refuses_a_source_with_other_labels(cornell_root, tmp_path):
     del manifest["source"]["labels_sha256"]  # a benchmark built before format 1.1.0
     (written / "manifest.json").write_text(json.dumps(manifest))
     assert len(benchmark_experiences(open_cornell(other), written, with_depth=False)) == 10
+
+
+def test_the_source_check_ignores_line_endings_and_unused_labels(cornell_root, tmp_path):
+    import shutil
+
+    source = open_cornell(cornell_root)
+    written = write_benchmark(build_benchmark("width5", source, seed=2), source, tmp_path / "out")
+    copy = Path(shutil.copytree(cornell_root, tmp_path / "crlf"))
+    for path in copy.rglob("pcd*cpos.txt"):
+        path.write_bytes(path.read_bytes().replace(b"\n", b"\r\n"))
+    (copy / "z.txt").unlink()  # Width uses no labels
+    assert len(benchmark_experiences(open_cornell(copy), written, with_depth=False)) == 5
+    moved = next(copy.rglob("pcd0196cpos.txt"))
+    moved.write_text(moved.read_text().replace("1", "2", 1))  # another rectangle
+    with pytest.raises(CornellFormatError, match="is not the source"):
+        benchmark_experiences(open_cornell(copy), written)

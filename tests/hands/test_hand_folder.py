@@ -240,3 +240,67 @@ def test_a_broken_hand_stops_the_run_before_the_object_stage(tmp_path, monkeypat
         run_pipeline(config, work, executor_kind="inline", show_progress=False)
     assert not (work / "objects").exists() and not (work / "logs").exists()
     get_hand.cache_clear()
+
+
+def test_cube_texture_faces_are_part_of_the_model(tmp_path):
+    from PIL import Image
+
+    folder = _copy(tmp_path)
+    for side in ("right", "left", "up", "down", "front", "back"):
+        Image.new("RGB", (4, 4), (10, 20, 30)).save(folder / f"{side}.png")
+    faces = " ".join(f'file{side}="{side}.png"' for side in ("right", "left", "up", "down"))
+    faces += ' filefront="front.png" fileback="back.png"'
+    _edit_mjcf(
+        folder,
+        "<worldbody>",
+        f'<asset><texture name="sky" type="cube" {faces}/></asset>\n  <worldbody>',
+    )
+    before = load_hand_spec(folder).model_sha256
+    Image.new("RGB", (4, 4), (200, 20, 30)).save(folder / "up.png")
+    assert load_hand_spec(folder).model_sha256 != before
+
+
+def test_an_attached_model_file_is_refused(tmp_path):
+    folder = _copy(tmp_path)
+    (folder / "other.xml").write_text("<mujoco><worldbody/></mujoco>")
+    _edit_mjcf(
+        folder, "<worldbody>", '<asset><model name="o" file="other.xml"/></asset>\n  <worldbody>'
+    )
+    with pytest.raises(HandFolderError, match="attaches another model file"):
+        load_hand_spec(folder)
+
+
+def test_a_linked_mesh_inside_the_folder_counts_as_inside(tmp_path):
+    folder = _copy(tmp_path)
+    _write_box_stl(tmp_path / "shared" / "pad.stl", 0.005)
+    (folder / "assets").mkdir()
+    (folder / "assets" / "pad.stl").symlink_to(tmp_path / "shared" / "pad.stl")
+    _add_mesh_geom(folder, "assets/pad.stl")
+    copied = tmp_path / "release-hand"
+    copy_hand_files(load_hand_spec(folder), copied)
+    assert not (copied / "assets" / "pad.stl").is_symlink()
+    assert load_hand_spec(copied).model_sha256 == load_hand_spec(folder).model_sha256
+
+
+def test_a_stale_hand_path_entry_stops_no_other_hand(tmp_path, monkeypatch):
+    monkeypatch.setenv(HAND_PATH_VARIABLE, str(tmp_path / "gone"))
+    get_hand.cache_clear()
+    assert set(available_hands()) >= {"dlr_hit_2", "shadow"}
+    assert get_hand("dlr_hit_2").model_sha256 == SHIPPED.model_sha256
+    with pytest.raises(KeyError, match=r"unknown hand 'mine'.*gone/hand.json: not a readable"):
+        get_hand("mine")
+    get_hand.cache_clear()
+
+
+def test_a_worker_with_another_model_of_the_hand_is_refused():
+    from graspdata.hands import get_hand_of_run
+
+    assert get_hand_of_run("dlr_hit_2", SHIPPED.model_sha256).model_sha256 == SHIPPED.model_sha256
+    with pytest.raises(HandFolderError, match="list the same hand folder in GRASPDATA_HAND_PATH"):
+        get_hand_of_run("dlr_hit_2", "0" * 64)
+
+
+def test_the_shadow_hand_keeps_its_model_hash():
+    assert get_hand("shadow").model_sha256 == (
+        "951758c27a6f0da9653a5ada632efad36ab4994ac674c11122ede6c66803d458"
+    )
