@@ -395,7 +395,8 @@ def _check_names(model: mujoco.MjModel, metadata: HandMetadata, path: Path) -> N
         for name in [value] if isinstance(value, str) else value:
             if mujoco.mj_name2id(model, kind, name) < 0:
                 what = kind.name.removeprefix("mjOBJ_").lower()
-                raise refuse(field, f"{name!r} is not a {what} of {mjcf}")
+                article = "an" if what[0] in "aeiou" else "a"
+                raise refuse(field, f"{name!r} is not {article} {what} of {mjcf}")
     for finger, bodies in metadata.finger_bodies.items():
         for body in bodies:
             if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) < 0:

@@ -54,8 +54,8 @@ def _rename_name(field: str, old: str, new: str):
     [
         (_rename_name("palm_site", "palm", "palmx"), "palm_site: 'palmx' is not a site of"),
         (_rename_name("joint_names", "thumb_j1", "thumb_jx"), "joint_names: 'thumb_jx' is not a"),
-        (_rename_name("actuator_names", "index_a0", "index_ax"), "'index_ax' is not a actuator"),
-        (_rename_name("wrist_weld", "wrist_weld", "weld"), "wrist_weld: 'weld' is not a equality"),
+        (_rename_name("actuator_names", "index_a0", "index_ax"), "'index_ax' is not an actuator"),
+        (_rename_name("wrist_weld", "wrist_weld", "weld"), "wrist_weld: 'weld' is not an equality"),
         (_rename_name("fingertip_sites", "ring_tip", "ring_end"), "fingertip_sites: 'ring_end'"),
         (
             lambda m: m["finger_bodies"]["thumb"].__setitem__(0, "thumb_basex"),
