@@ -171,7 +171,8 @@ def check_hand_folder(
     if (spec.name, spec.model_sha256) != (name, model_sha256):
         message = (
             f"hand {spec.name!r}, model sha256 {spec.model_sha256[:12]}…: the manifest "
-            f"names {name!r}, {model_sha256[:12]}…"
+            f"names {name!r}, {model_sha256[:12]}… (the hash covers hand.json, the MJCF and "
+            "every file it loads: one of them is not what the grasps were simulated with)"
         )
         report.add("assets", where, message)
 
