@@ -17,7 +17,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from graspdata.tactile import layout
-from graspdata.tactile.stream import TactileReleaseError, read_tactile_manifest
+from graspdata.tactile.stream import TactileReleaseError, read_tactile_manifest, read_trial
 
 _PHASE_COLOURS = ("#f2f2f2", "#e3ecf7", "#f2f2f2", "#fdf0dc", "#e8f4e8")
 
@@ -65,9 +65,10 @@ def render_trial_png(release: Path, trial_id: str, png_path: Path) -> Path:
     protocol = json.loads((release / manifest.protocol.file).read_text())["protocol"]
     time_s = np.asarray(arrays[layout.TIME_ARRAY][:])
     index = row["row"]
-    images = np.asarray(arrays["images"][index])
-    tactile = np.asarray(arrays["tactile"][index], dtype=np.float64)
-    slip = np.asarray(arrays["slip_m"][index], dtype=np.float64)
+    where = release / manifest.layout.arrays
+    images = read_trial(arrays, "images", index, where)
+    tactile = read_trial(arrays, "tactile", index, where).astype(np.float64)
+    slip = read_trial(arrays, "slip_m", index, where).astype(np.float64)
     views, phases = manifest.sensors.views, manifest.sensors.phases
 
     figure = Figure(figsize=(12, 9.5), layout="constrained")

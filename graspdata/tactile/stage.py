@@ -11,6 +11,7 @@ same inputs skips the job and an interrupted run resumes.
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,8 @@ from graspdata.tactile.trial import FailureReason, TrialRecord, TrialRunner, Tri
 from graspdata.tasks import run_tasks
 from graspdata.trial_params import SimParams
 from graspdata.workdir import CACHE_KEY_METADATA, objects_dir, read_cache_key, tactile_dir
+
+log = logging.getLogger(__name__)
 
 # Bump when the stage's output changes for the same inputs: invalidates caches.
 TACTILE_STAGE_VERSION = 1
@@ -278,6 +281,12 @@ def select_objects(
         chosen = [by_id[oid] for oid in object_ids]
     else:
         chosen = [r for r in records if families is None or r["family"] in families]
+    if max_objects is not None and len(chosen) < max_objects:
+        log.warning(
+            "tactile: max_objects is %d, but only %d accepted objects match",
+            max_objects,
+            len(chosen),
+        )
     chosen = chosen[:max_objects] if max_objects is not None else chosen
     if not chosen:
         raise ValueError("tactile: no object matches object_ids/families")

@@ -58,7 +58,38 @@ def read_tactile_manifest(release: Path) -> TactileManifest:
         problem = path_problem(Path(release), getattr(manifest.layout, key))
         if problem:
             raise TactileReleaseError(f"{path}: layout.{key}: {problem}")
+    _check_listed_files(Path(release), manifest)
     return manifest
+
+
+def _check_listed_files(root: Path, manifest: TactileManifest) -> None:
+    """The table and every array chunk the manifest lists exist with their listed size.
+
+    Zarr reads a missing chunk as its fill value: a trial copied in part would come back
+    as zeros, a success with no contact. Sizes only (``graspdata check`` hashes them).
+    """
+    arrays = manifest.layout.arrays.rstrip("/") + "/"
+    for relpath, entry in manifest.files.items():
+        if relpath != manifest.layout.trials and not relpath.startswith(arrays):
+            continue
+        path = root / relpath
+        if not path.is_file():
+            raise TactileReleaseError(f"{path}: listed in manifest.json but missing")
+        if path.stat().st_size != entry.bytes:
+            raise TactileReleaseError(
+                f"{path}: {path.stat().st_size} bytes, manifest.json says {entry.bytes}"
+            )
+
+
+def read_trial(group: Any, name: str, row: int, where: Path) -> np.ndarray:
+    """Array ``name`` of trial ``row``; a damaged chunk is named, not a codec traceback."""
+    try:
+        return np.asarray(group[name][row])
+    except Exception as error:  # zarr and numcodecs raise many kinds for a damaged chunk
+        raise TactileReleaseError(
+            f"{where}/{name}: trial row {row} cannot be read ({type(error).__name__}: "
+            f"{error}); 'graspdata check' names the damaged file"
+        ) from None
 
 
 class TactileTrialDataset(Dataset):
@@ -118,8 +149,9 @@ class TactileTrialDataset(Dataset):
         meta = self._rows[index]
         row = int(meta["row"])
         group = self._group()
-        images = np.asarray(group["images"][row], dtype=np.float32) / 255.0
-        depth = np.asarray(group["depth"][row], dtype=np.float32) / 1000.0
+        where = self.root / self.manifest.layout.arrays
+        images = read_trial(group, "images", row, where).astype(np.float32) / 255.0
+        depth = read_trial(group, "depth", row, where).astype(np.float32) / 1000.0
         if self.flip and np.random.default_rng([self.seed, self.epoch, row]).random() < 0.5:
             images, depth = images[..., ::-1, :], depth[..., ::-1]
         sample = {
@@ -134,7 +166,8 @@ class TactileTrialDataset(Dataset):
         if self.with_depth:
             sample["depth"] = torch.from_numpy(np.ascontiguousarray(depth))
         for name in _FLOAT_SEQUENCES:
-            sample[name] = torch.from_numpy(np.asarray(group[name][row], dtype=np.float32))
+            values = read_trial(group, name, row, where).astype(np.float32, copy=False)
+            sample[name] = torch.from_numpy(values)
         return sample
 
     def __getstate__(self) -> dict[str, Any]:

@@ -27,7 +27,7 @@ import pyarrow.parquet as pq
 from PIL import Image
 
 from graspdata.tactile import layout
-from graspdata.tactile.stream import read_tactile_manifest
+from graspdata.tactile.stream import read_tactile_manifest, read_trial
 
 _VIEW_NAMES = {"front": "front", "lateral": "left"}
 NO_EVENT = -1
@@ -50,9 +50,12 @@ def export_tsinghua(release: Path, out_dir: Path, split: str | None = None) -> l
     import zarr
 
     release, out_dir = Path(release), Path(out_dir)
+    if split is not None and split not in layout.SPLITS:
+        raise ValueError(f"split must be one of {layout.SPLITS}, got {split!r}")
     manifest = read_tactile_manifest(release)
     table = pq.read_table(release / manifest.layout.trials).to_pylist()
-    arrays = zarr.open_group(release / manifest.layout.arrays, mode="r")
+    where = release / manifest.layout.arrays
+    arrays = zarr.open_group(where, mode="r")
     time_s = np.asarray(arrays[layout.TIME_ARRAY][:])
     lift_start_s = manifest.phase_bounds_s()["lift"][0]
     views = manifest.sensors.views
@@ -65,8 +68,8 @@ def export_tsinghua(release: Path, out_dir: Path, split: str | None = None) -> l
             raise ValueError(f"{folder}: two trials map to one Tsinghua folder ({row['trial_id']})")
         folder.mkdir(parents=True, exist_ok=True)
         index = row["row"]
-        np.savetxt(folder / "tactile.txt", np.asarray(arrays["tactile"][index]), fmt="%.5g")
-        np.savetxt(folder / "pos.txt", np.asarray(arrays["joints"][index]), fmt="%.6g")
+        np.savetxt(folder / "tactile.txt", read_trial(arrays, "tactile", index, where), fmt="%.5g")
+        np.savetxt(folder / "pos.txt", read_trial(arrays, "joints", index, where), fmt="%.6g")
         label = [
             _sample_index(time_s, lift_start_s),
             _sample_index(time_s, row["slip_onset_s"]),
@@ -74,8 +77,8 @@ def export_tsinghua(release: Path, out_dir: Path, split: str | None = None) -> l
             int(row["success"]),
         ]
         (folder / "label.txt").write_text(" ".join(str(v) for v in label) + "\n")
-        images = np.asarray(arrays["images"][index])
-        depth = np.asarray(arrays["depth"][index])
+        images = read_trial(arrays, "images", index, where)
+        depth = read_trial(arrays, "depth", index, where)
         for v, view in enumerate(views):
             name = _VIEW_NAMES.get(view, view)
             for phase in range(images.shape[1]):

@@ -100,3 +100,51 @@ def test_a_tiny_fusion_classifier_beats_chance_on_held_out_trials(tactile_releas
     accuracy = float((predicted == label).float().mean())
     chance = max(float(label.mean()), 1.0 - float(label.mean()))  # always the majority label
     assert accuracy > chance, (accuracy, chance)
+
+
+def _copy_release(tactile_release, tmp_path):
+    import shutil
+
+    return shutil.copytree(tactile_release, tmp_path / "copy")
+
+
+def test_a_missing_or_cut_chunk_is_refused_when_the_release_opens(tactile_release, tmp_path):
+    """Zarr would read a missing chunk as zeros: a success with no contact."""
+    root = _copy_release(tactile_release, tmp_path)
+    chunk = next(
+        p
+        for p in (root / "trials.zarr" / "tactile").rglob("*")
+        if p.is_file() and p.name != "zarr.json"
+    )
+    content = chunk.read_bytes()
+    chunk.unlink()
+    with pytest.raises(TactileReleaseError, match="listed in manifest.json but missing"):
+        TactileTrialDataset(root, "train")
+    chunk.write_bytes(content[:-5])
+    with pytest.raises(TactileReleaseError, match=r"bytes, manifest.json says"):
+        TactileTrialDataset(root, "test")
+    chunk.write_bytes(content)
+    (root / "trials.parquet").unlink()
+    with pytest.raises(TactileReleaseError, match="trials.parquet: listed in manifest.json"):
+        TactileTrialDataset(root, "train")
+
+
+def test_a_damaged_chunk_of_its_size_names_the_array_and_the_trial(tactile_release, tmp_path):
+    from graspdata.tactile.tsinghua import export_tsinghua
+
+    root = _copy_release(tactile_release, tmp_path)
+    dataset = TactileTrialDataset(root, "train")
+    row = int(dataset._rows[0]["row"])
+    chunk = root / "trials.zarr" / "tactile" / "c" / str(row) / "0" / "0"
+    chunk.write_bytes(bytes(len(chunk.read_bytes())))
+    with pytest.raises(TactileReleaseError, match=rf"trials.zarr/tactile: trial row {row} cannot"):
+        dataset[0]
+    with pytest.raises(TactileReleaseError, match="'graspdata check' names the damaged file"):
+        export_tsinghua(root, tmp_path / "export", "train")
+
+
+def test_the_export_refuses_an_unknown_split(tactile_release, tmp_path):
+    from graspdata.tactile.tsinghua import export_tsinghua
+
+    with pytest.raises(ValueError, match=r"split must be one of \('train', 'test'\), got 'val'"):
+        export_tsinghua(tactile_release, tmp_path / "export", "val")
