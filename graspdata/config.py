@@ -454,7 +454,8 @@ class TactileStageConfig(PublishedStageSection):
     max_objects: int | None = Field(None, ge=1, le=100_000)
     weight_levels: dict[str, float] = Field(
         default_factory=lambda: {"empty": 0.0, "half": 0.5, "full": 1.0},
-        description="level name -> filled share of the object's height (seed 002)",
+        description="level name -> filled share of the container's fill volume (seed 002: "
+        "empty, half, full)",
     )
     empty_mass_kg: float | None = Field(
         None, gt=0.0, description="mass of every empty container; default: the object table's"
