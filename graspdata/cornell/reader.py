@@ -196,11 +196,13 @@ def read_pcd(path: Path) -> PointCloud:
 
 def _split_pcd(path: Path) -> tuple[dict[str, list[str]], str]:
     """Header fields (upper-case keys) and the text after the ``DATA ascii`` line."""
-    text = _read_text(path)
+    text = _read_text(path)  # universal newlines: "\r\n" and "\r" arrive as "\n"
     header: dict[str, list[str]] = {}
     position = 0
-    for line in text.splitlines(keepends=True):
-        position += len(line)
+    while position < len(text):  # line by line up to DATA: the points are not split here
+        end = text.find("\n", position)
+        end = len(text) if end < 0 else end + 1
+        line, position = text[position:end], end
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
             continue
