@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-__all__ = ["manifest_paths", "path_problem"]
+__all__ = ["listed_file_problem", "manifest_paths", "path_problem"]
 
 
 def path_problem(root: Path, relpath: str) -> str | None:
@@ -26,6 +26,24 @@ def path_problem(root: Path, relpath: str) -> str | None:
     resolved = (root / relpath).resolve()
     if not resolved.is_relative_to(root.resolve()):
         return f"path {relpath!r} resolves outside the release (through a link)"
+    return None
+
+
+def listed_file_problem(
+    root: Path, relpath: str, size_bytes: int, sha256: str | None = None
+) -> str | None:
+    """Why a file the manifest lists is not as listed (missing, another size, another
+    sha256 when ``sha256`` is given), or None: what a reader verifies before it reads."""
+    path = root / relpath
+    if not path.is_file():
+        return f"{path}: listed in manifest.json but missing"
+    if path.stat().st_size != size_bytes:
+        return f"{path}: {path.stat().st_size} bytes, manifest.json says {size_bytes}"
+    if sha256 is not None:
+        from graspdata.atomic import sha256_file
+
+        if sha256_file(path) != sha256:
+            return f"{path}: sha256 differs from manifest.json"
     return None
 
 

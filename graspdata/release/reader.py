@@ -31,11 +31,11 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from graspdata.atomic import sha256_bytes, sha256_file
+from graspdata.atomic import sha256_bytes
 from graspdata.release import layout
 from graspdata.release.clouds import read_cloud
 from graspdata.release.nulls import first_null_item, part_null_item
-from graspdata.release.paths import manifest_paths, path_problem
+from graspdata.release.paths import listed_file_problem, manifest_paths, path_problem
 
 if TYPE_CHECKING:
     from graspdata.release.manifest_model import GraspManifest
@@ -321,17 +321,13 @@ def _check_read_files(root: Path, manifest: GraspManifest, verify_hashes: bool) 
     wanted = [manifest.layout.objects, *manifest.layout.grasps]
     wanted += [p for p in files if p.startswith(clouds)]
     for relpath in wanted:
-        path, entry = root / relpath, files.get(relpath)
+        entry = files.get(relpath)
         if entry is None:
-            raise ReleaseFormatError(f"{path}: not listed in manifest.json files")
-        if not path.is_file():
-            raise ReleaseFormatError(f"{path}: listed in manifest.json but missing")
-        if path.stat().st_size != entry.bytes:
-            raise ReleaseFormatError(
-                f"{path}: {path.stat().st_size} bytes, manifest.json says {entry.bytes}"
-            )
-        if verify_hashes and sha256_file(path) != entry.sha256:
-            raise ReleaseFormatError(f"{path}: sha256 differs from manifest.json")
+            raise ReleaseFormatError(f"{root / relpath}: not listed in manifest.json files")
+        sha256 = entry.sha256 if verify_hashes else None
+        problem = listed_file_problem(root, relpath, entry.bytes, sha256)
+        if problem is not None:
+            raise ReleaseFormatError(problem)
 
 
 def _check_objects(root: Path, manifest: GraspManifest, objects: pa.Table) -> None:

@@ -28,7 +28,7 @@ import pyarrow.parquet as pq
 import torch
 from torch.utils.data import Dataset
 
-from graspdata.release.paths import path_problem
+from graspdata.release.paths import listed_file_problem, path_problem
 from graspdata.tactile import layout
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
 
@@ -70,15 +70,10 @@ def _check_listed_files(root: Path, manifest: TactileManifest) -> None:
     """
     arrays = manifest.layout.arrays.rstrip("/") + "/"
     for relpath, entry in manifest.files.items():
-        if relpath != manifest.layout.trials and not relpath.startswith(arrays):
-            continue
-        path = root / relpath
-        if not path.is_file():
-            raise TactileReleaseError(f"{path}: listed in manifest.json but missing")
-        if path.stat().st_size != entry.bytes:
-            raise TactileReleaseError(
-                f"{path}: {path.stat().st_size} bytes, manifest.json says {entry.bytes}"
-            )
+        if relpath == manifest.layout.trials or relpath.startswith(arrays):
+            problem = listed_file_problem(root, relpath, entry.bytes)
+            if problem is not None:
+                raise TactileReleaseError(problem)
 
 
 def read_trial(group: Any, name: str, row: int, where: Path) -> np.ndarray:
