@@ -31,16 +31,11 @@ class HandFolderError(ValueError):
 def hand_folders() -> dict[str, Path]:
     """Name -> folder of every hand: the shipped ones, then ``GRASPDATA_HAND_PATH``'s.
 
-    An entry without a readable ``hand.json`` is left out (``hand_path_problems`` says
-    why, and a lookup of a name that is not found reports it), so a stale entry does not
-    stop the other hands. An entry that takes a registered hand's name is an error.
+    An entry without a readable ``hand.json`` is left out (``unknown_hand_message`` says
+    why, for a name that is not found), so a stale entry does not stop the other hands.
+    An entry that takes a registered hand's name is an error.
     """
     return _scan()[0]
-
-
-def hand_path_problems() -> list[str]:
-    """Why entries of ``GRASPDATA_HAND_PATH`` were left out."""
-    return _scan()[1]
 
 
 def _scan() -> tuple[dict[str, Path], list[str]]:

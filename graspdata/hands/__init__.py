@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 from graspdata.hand_folders import (
     DEFAULT_HAND,
+    HAND_METADATA_FILE,
     HAND_PATH_VARIABLE,
     HandFolderError,
     available_hands,
@@ -36,8 +37,9 @@ def get_hand(name: str = DEFAULT_HAND) -> HandSpec:
     hand = load_hand_spec(folders[name])
     if hand.name != name:
         raise HandFolderError(
-            f"{folders[name] / 'hand.json'}: name: {hand.name!r}, but the hand is registered "
-            f"as {name!r}; records name a hand by its hand.json name, so the two must agree"
+            f"{folders[name] / HAND_METADATA_FILE}: name: {hand.name!r}, but the hand is "
+            f"registered as {name!r}; records name a hand by its hand.json name, so the two "
+            "must agree"
         )
     return hand
 
