@@ -190,8 +190,27 @@ def test_a_stage_input_error_is_one_line_in_run(monkeypatch):
     def broken(*args, **kwargs):
         raise CornellFormatError("cornell/data/01/pcd0110cpos.txt: 6 coordinate lines")
 
-    monkeypatch.setattr("graspdata.cli.main.run_command", broken)
+    monkeypatch.setattr("graspdata.pipeline.run_pipeline", broken)
     result = runner.invoke(app, ["--quiet", "run", "quickstart"])
     assert result.exit_code == 2
     assert "pcd0110cpos.txt: 6 coordinate lines" in result.output
     assert "Traceback" not in result.output
+
+
+def test_a_stage_input_error_is_one_line_in_a_single_stage_command(monkeypatch, tmp_path, capsys):
+    """The single-stage commands share run's handling (a broken hand in `graspdata sample`)."""
+    import typer
+
+    from graspdata.cli.common import run_stage_command
+    from graspdata.config import load_config
+    from graspdata.resources import pipeline_path
+    from graspdata.stage import StageInputError
+
+    def broken(*args, **kwargs):
+        raise StageInputError("[sample] hand 'myhand': hand.json: palm_site: 'palmx'")
+
+    monkeypatch.setattr("graspdata.pipeline.run_pipeline", broken)
+    with pytest.raises(typer.Exit) as stopped:
+        run_stage_command(load_config(pipeline_path("quickstart")), "sample", tmp_path)
+    assert stopped.value.exit_code == 2
+    assert "palm_site: 'palmx'" in capsys.readouterr().err

@@ -69,6 +69,7 @@ def run_command(
     """
     from graspdata.pipeline import run_pipeline
     from graspdata.runs.lock import WorkdirBusyError
+    from graspdata.stage import StageInputError
 
     check_executor_options(executor_kind, address)
     try:
@@ -83,6 +84,8 @@ def run_command(
         )
     except WorkdirBusyError as error:
         raise fail(str(error)) from None
+    except StageInputError as error:  # the workdir, config or a hand folder is wrong: one line
+        raise fail(str(error), code=2) from None
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (graspdata.runs.signals)
         raise interrupted(error) from None
 

@@ -101,7 +101,6 @@ def run(
     from graspdata.release.writer import ReleaseError
     from graspdata.resources import pipeline_path
     from graspdata.runs.summary import summary_tables
-    from graspdata.stage import StageInputError
 
     try:
         if pipeline is None:
@@ -126,8 +125,6 @@ def run(
         )
     except ReleaseError as error:
         raise fail(str(error)) from None
-    except StageInputError as error:  # the workdir or config cannot make what it asks
-        raise fail(str(error), code=2) from None
     for table in summary_tables(summary):
         out.print(table)
     for published in summary.published_paths():

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Any
 import typer
 
 from graspdata.cli.common import WorkdirOption, fail, out, run_stage_command
-from graspdata.stage import StageInputError
 
 if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
@@ -73,10 +72,7 @@ def filter_command(
     settings = _config(
         workdir, config, {"filter": {"min_successes": min_successes, "min_yield": min_yield}}
     )
-    try:
-        result = run_stage_command(settings, "filter", workdir)
-    except StageInputError as error:
-        raise fail(str(error), code=2) from None
+    result = run_stage_command(settings, "filter", workdir)
     if as_json:
         decisions = [{**d.__dict__, "yield": d.yield_fraction} for d in result.decisions]
         typer.echo(json.dumps({"kept": result.kept_ids, "decisions": decisions}))
@@ -99,10 +95,7 @@ def split_command(
     """Assign the kept objects' grasps to splits; write WORKDIR/dataset/splits.parquet."""
     overrides = {"ratios": _ratios(ratios), "seed": seed, "include_failures": include_failures}
     settings = _config(workdir, config, {"split": overrides})
-    try:
-        summary = run_stage_command(settings, "split", workdir)
-    except StageInputError as error:
-        raise fail(str(error), code=2) from None
+    summary = run_stage_command(settings, "split", workdir)
     counts = ", ".join(f"{name} {n}" for name, n in summary.per_split.items())
     out.print(
         f"{summary.objects} objects: {counts} -> {summary.table}", soft_wrap=True, highlight=False
@@ -138,8 +131,6 @@ def release_command(
             data_cards_dir=data_cards,
             options={"force_version": force},
         )
-    except StageInputError as error:
-        raise fail(str(error), code=2) from None
     except ReleaseError as error:
         raise fail(str(error)) from None
     counts = summary.counts
