@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 
+import click
 import numpy as np
 import pytest
+import typer
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -39,6 +41,28 @@ def test_every_command_has_help():
         result = runner.invoke(app, [*command, "--help"])
         assert result.exit_code == 0, command
         assert "Usage" in result.output
+
+
+def _commands(group: click.Command, path: tuple[str, ...] = ()):
+    yield path, group
+    for name, command in getattr(group, "commands", {}).items():
+        yield from _commands(command, (*path, name))
+
+
+def test_help_texts_are_printed_as_written():
+    """Brackets in a help text (``[release] dir``) must not be eaten as markup."""
+    root = typer.main.get_command(app)
+    checked = 0
+    for path, command in _commands(root):
+        result = runner.invoke(app, [*path, "--help"], terminal_width=400)
+        assert result.exit_code == 0, path
+        printed = " ".join(result.output.split())
+        for param in command.params:
+            text = getattr(param, "help", None)
+            if text:
+                assert " ".join(text.split()) in printed, (path, param.name)
+                checked += 1
+    assert checked > 50
 
 
 def test_build_list_show(tmp_path, meshes):

@@ -20,6 +20,7 @@ if TYPE_CHECKING:  # the heavy modules are imported inside the commands
     from graspdata.cornell.rectangles import GraspRectangle
 
 app = typer.Typer(
+    rich_markup_mode=None,
     help="Cornell grasp dataset: continual-learning benchmarks (Shape, Width-5, "
     "Width-10, Object), Cornell-format synthesis and image previews.",
     no_args_is_help=True,

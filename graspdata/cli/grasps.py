@@ -159,7 +159,7 @@ def replay(
     out.print(f"{grasp_id} reproduced", highlight=False)
 
 
-show_app = typer.Typer(help="Pictures of grasps for a person to look at.")
+show_app = typer.Typer(rich_markup_mode=None, help="Pictures of grasps for a person to look at.")
 
 
 @show_app.command("grasp")

@@ -20,6 +20,7 @@ from graspdata.cli.common import (
 )
 
 app = typer.Typer(
+    rich_markup_mode=None,
     name="graspdata",
     help="Generate, publish and stream grasp datasets for continual learning of "
     "anthropomorphic grasping.",

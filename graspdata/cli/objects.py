@@ -18,7 +18,10 @@ from graspdata.cli.common import (
     run_stage_command,
 )
 
-app = typer.Typer(help="Build object sets (procedural or from mesh folders) and inspect them.")
+app = typer.Typer(
+    rich_markup_mode=None,
+    help="Build object sets (procedural or from mesh folders) and inspect them.",
+)
 
 SOURCES = ("ycb-like", "egad-like", "ycb-dir", "egad-dir", "mesh-dir")
 

@@ -186,8 +186,12 @@ def diff_command(
         raise typer.Exit(1)
 
 
-export_app = typer.Typer(help="Export a release to other formats.", no_args_is_help=True)
-import_app = typer.Typer(help="Import grasps from other formats.", no_args_is_help=True)
+export_app = typer.Typer(
+    rich_markup_mode=None, help="Export a release to other formats.", no_args_is_help=True
+)
+import_app = typer.Typer(
+    rich_markup_mode=None, help="Import grasps from other formats.", no_args_is_help=True
+)
 
 
 @export_app.command("hdf5")

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
 
 app = typer.Typer(
+    rich_markup_mode=None,
     help="Visual-tactile grasp trials (seed 002): simulate and publish, show a trial, export.",
     no_args_is_help=True,
 )
