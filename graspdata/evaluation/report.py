@@ -25,7 +25,7 @@ import numpy as np
 import pyarrow as pa
 
 from graspdata.atomic import write_bytes_atomic, write_json_atomic
-from graspdata.release.datacard import markdown_table, save_png
+from graspdata.release.datacard import legend_if_labelled, markdown_table, save_png
 from graspdata.sim.diversity import ENTROPY_BINS, joint_entropy, mean_entropy
 
 SUMMARY = "summary.json"
@@ -216,8 +216,7 @@ def write_plots(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> N
         np.arange(len(objects)) + 0.4 - width / 2, objects, rotation=60, ha="right", fontsize=6
     )
     axes.set_ylabel("success rate (%)")
-    if methods:
-        axes.legend(fontsize=7)
+    legend_if_labelled(axes, fontsize=7)
     figure.tight_layout()
     save_png(figure, Path(out_dir) / PLOTS["success_by_object"])
     figure = Figure(figsize=(5, 3))
@@ -233,8 +232,7 @@ def write_plots(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> N
             axes.hist(depths, bins=30, alpha=0.6, label=name)
     axes.set_xlabel("penetration depth (cm)")
     axes.set_ylabel("grasps")
-    if axes.get_legend_handles_labels()[0]:  # no method settled a grasp: nothing to name
-        axes.legend(fontsize=7)
+    legend_if_labelled(axes, fontsize=7)  # no method settled a grasp: nothing to name
     figure.tight_layout()
     save_png(figure, Path(out_dir) / PLOTS["depth"])
 

@@ -433,8 +433,7 @@ def write_plots(root: Path, facts: CardFacts) -> list[str]:
     axes.set_xlabel("penetration depth (mm)")
     axes.set_ylabel("grasps")
     axes.set_title("Penetration depth of the released grasps")
-    if depth_m.size:
-        axes.legend()
+    legend_if_labelled(axes)
     _save(figure, root / PLOT_FILES["penetration"])
 
     kept = sorted((r for r in facts.objects if r["kept"]), key=lambda r: int(r["experience_index"]))
@@ -459,6 +458,13 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     """A Markdown table as the grasp card draws it (None as –, floats to 4 digits), for the
     cards of other release kinds."""
     return _table(header, rows)
+
+
+def legend_if_labelled(axes: Any, **options: Any) -> None:
+    """Draw the legend only when something was plotted with a label: an empty legend is an
+    empty box and a matplotlib warning (a release without failures, a trial set without slip)."""
+    if axes.get_legend_handles_labels()[0]:
+        axes.legend(**options)
 
 
 def save_png(figure: Any, path: Path) -> None:

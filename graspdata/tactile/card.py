@@ -15,7 +15,12 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from graspdata.release.datacard import markdown_table, save_png, yaml_front_matter
+from graspdata.release.datacard import (
+    legend_if_labelled,
+    markdown_table,
+    save_png,
+    yaml_front_matter,
+)
 from graspdata.tactile import layout
 from graspdata.tactile.manifest_model import TactileManifest
 
@@ -328,7 +333,6 @@ def write_plots(root: Path, table: pa.Table) -> list[str]:
     axes.set_xlabel("time from the start of the approach (s)")
     axes.set_ylabel("trials")
     axes.set_title("Slip onset and drop times")
-    if rows:
-        axes.legend(fontsize=8)
+    legend_if_labelled(axes, fontsize=8)
     save_png(figure, root / PLOT_FILES["slip"])
     return list(PLOT_FILES.values())
