@@ -52,7 +52,7 @@ def parse_mesh(raw: RawMesh) -> trimesh.Trimesh:
             io.BytesIO(raw.data), file_type=raw.file_type, force="mesh", process=False
         )
     except Exception as exc:  # noqa: BLE001 - any parser failure is a bad file
-        raise MeshRejected(f"cannot parse as {raw.file_type}: {type(exc).__name__}") from None
+        raise MeshRejected(f"cannot parse as {raw.file_type}: {_parser_message(exc)}") from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshRejected(f"cannot parse as {raw.file_type}: no triangle geometry")
     # Geometry only: texture coordinates and normals are what split a textured OBJ at
@@ -60,9 +60,24 @@ def parse_mesh(raw: RawMesh) -> trimesh.Trimesh:
     return trimesh.Trimesh(vertices=loaded.vertices, faces=loaded.faces, process=False)
 
 
+def _parser_message(error: Exception, limit: int = 160) -> str:
+    """The parser's exception as one short line: its type and the first line of its text."""
+    text = str(error).strip().splitlines()
+    first = f"{type(error).__name__}: {text[0]}" if text else type(error).__name__
+    return first if len(first) <= limit else first[: limit - 1] + "…"
+
+
 def _check_content(mesh: trimesh.Trimesh) -> None:
     if len(mesh.vertices) == 0 or len(mesh.faces) == 0:
         raise MeshRejected("empty mesh (no faces)")
+    faces = np.asarray(mesh.faces)
+    if faces.min() < 0 or faces.max() >= len(mesh.vertices):
+        # a PLY or OFF face naming a vertex the file does not have (a negative one would
+        # silently wrap around to the last vertices)
+        raise MeshRejected(
+            f"face indices outside the {len(mesh.vertices)} vertices "
+            f"(smallest {int(faces.min())}, largest {int(faces.max())})"
+        )
     bad = ~np.isfinite(np.asarray(mesh.vertices)).all(axis=1)
     if bad.any():
         raise MeshRejected(f"{int(bad.sum())} vertices with non-finite coordinates (NaN/Inf)")

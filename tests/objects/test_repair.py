@@ -60,6 +60,22 @@ def test_millimetre_mesh_is_rescaled_and_reported():
     assert any("mm -> m" in note for note in result.notes)
 
 
+def test_face_indices_outside_the_vertices_are_rejected():
+    header = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+    header += "property float z\nelement face 4\nproperty list uchar int vertex_indices\n"
+    vertices = "0 0 0\n0.05 0 0\n0 0.05 0\n0 0 0.05\n"
+    for bad in (99, -3):
+        faces = f"3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 {bad}\n"
+        text = header + "end_header\n" + vertices + faces
+        with pytest.raises(MeshRejected, match="face indices outside the 4 vertices"):
+            validate_and_repair(RawMesh(text.encode(), "ply"), CONFIG)
+
+
+def test_a_parser_failure_says_what_the_parser_said():
+    with pytest.raises(MeshRejected, match=r"cannot parse as ply: \w+Error: \S"):
+        validate_and_repair(RawMesh(b"ply\nformat ascii 1.0\nelement vertex x\n", "ply"), CONFIG)
+
+
 def test_explicit_units_override_auto():
     config = ProcessingConfig(units="cm")
     mesh = box_mesh((5.0, 7.0, 9.0))
