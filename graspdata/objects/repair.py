@@ -88,7 +88,10 @@ def _choose_scale(
 ) -> tuple[float, str | None]:
     """Scale to metres: a given scale, the configured unit, or 'auto'.
 
-    ``auto`` reads metres, then mm, then cm, whichever gives a plausible size. A given
+    ``auto`` keeps metres unless the mesh is too large for them; then it takes the one
+    of millimetres and centimetres that gives a plausible size. When both do (a largest
+    extent of 10 to 60 units at the default bounds: 25 reads as 2.5 cm or as 25 cm),
+    the mesh is rejected rather than built at a size that is wrong by 10x. A given
     scale (a set's ``scale`` or a per-file entry of its ``scales`` table, as ShapeNet
     and ACRONYM carry one per object) wins over the units rule.
     """
@@ -99,10 +102,22 @@ def _choose_scale(
         return scale, (None if scale == 1.0 else f"units: {config.units} -> m")
     if extent <= config.max_extent_m:
         return 1.0, None
-    for unit in ("mm", "cm"):
-        scaled = extent * UNIT_SCALES_M[unit]
-        if config.min_extent_m <= scaled <= config.max_extent_m:
-            return UNIT_SCALES_M[unit], f"units: {unit} -> m (largest extent {extent:.4g} {unit})"
+    plausible = [
+        unit
+        for unit in ("mm", "cm")
+        if config.min_extent_m <= extent * UNIT_SCALES_M[unit] <= config.max_extent_m
+    ]
+    if len(plausible) > 1:
+        readings = " or ".join(
+            f"{100 * extent * UNIT_SCALES_M[unit]:.3g} cm in {unit}" for unit in plausible
+        )
+        raise MeshRejected(
+            f"ambiguous units: the largest extent {extent:.4g} reads as {readings} (set the "
+            "units, --units or processing.units, or a scale)"
+        )
+    if plausible:
+        unit = plausible[0]
+        return UNIT_SCALES_M[unit], f"units: {unit} -> m (largest extent {extent:.4g} {unit})"
     return 1.0, None
 
 

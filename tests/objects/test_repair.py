@@ -60,6 +60,23 @@ def test_millimetre_mesh_is_rescaled_and_reported():
     assert any("mm -> m" in note for note in result.notes)
 
 
+@pytest.mark.parametrize("size", [10.0, 25.0, 60.0])
+def test_a_size_that_reads_as_millimetres_and_as_centimetres_is_not_guessed(size):
+    """25 units is a 2.5 cm object in mm or a 25 cm one in cm: no silent 10x."""
+    with pytest.raises(MeshRejected, match="ambiguous units.*set the units"):
+        validate_and_repair(_raw(box_mesh((size, size / 2, size / 3))), CONFIG)
+    config = ProcessingConfig(units="cm")
+    built = validate_and_repair(_raw(box_mesh((size, size / 2, size / 3))), config)
+    assert np.max(built.mesh.extents) == pytest.approx(size / 100, rel=1e-5)
+
+
+@pytest.mark.parametrize(("size", "unit"), [(120.0, "mm"), (8.0, "cm")])
+def test_a_size_that_only_one_unit_explains_is_rescaled(size, unit):
+    result = validate_and_repair(_raw(box_mesh((size, size / 2, size / 3))), CONFIG)
+    assert result.scale == {"mm": 0.001, "cm": 0.01}[unit]
+    assert any(f"{unit} -> m" in note for note in result.notes)
+
+
 def test_face_indices_outside_the_vertices_are_rejected():
     header = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
     header += "property float z\nelement face 4\nproperty list uchar int vertex_indices\n"
