@@ -7,11 +7,18 @@ rejected object with a reason instead of an error that stops the set.
 
 from __future__ import annotations
 
+import json
+import logging
+import os
 import re
 from collections import Counter
 from pathlib import Path
 
 from graspdata.objects.sources import ObjectSource, safe_object_id
+from graspdata.objects.table import TABLE_NAME
+from graspdata.workdir import OBJECTS_DIR, RESOLVED_CONFIG
+
+log = logging.getLogger(__name__)
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".off")
 
@@ -88,17 +95,72 @@ def enumerate_egad_dir(root: Path) -> list[ObjectSource]:
     ]
 
 
+def _is_graspdata_output(folder: Path) -> bool:
+    """A workdir or a published release: its meshes are outputs, not objects to build."""
+    if (folder / OBJECTS_DIR / TABLE_NAME).is_file() or (folder / RESOLVED_CONFIG).is_file():
+        return True
+    manifest = folder / "manifest.json"
+    if not manifest.is_file():
+        return False
+    try:
+        keys = json.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(keys, dict) and {"kind", "format_version", "files"} <= set(keys)
+
+
+def mesh_files(root: Path) -> list[Path]:
+    """The mesh files below ``root``, sorted; what is passed over is logged once.
+
+    Hidden files and folders (``.git``, macOS ``._x.stl``), graspdata workdirs and
+    releases (a ``graspdata objects build mesh-dir .`` run inside the folder would
+    otherwise build its own outputs on the next run) and linked folders (which can
+    loop) are left out. Linked files are read where they point.
+    """
+    files: list[Path] = []
+    skipped: list[str] = []
+    for folder, subfolders, names in os.walk(root):
+        here = Path(folder)
+        kept = []
+        for name in sorted(subfolders):
+            path = here / name
+            if name.startswith(".") or path.is_symlink() or _is_graspdata_output(path):
+                skipped.append(f"{path.relative_to(root).as_posix()}/")
+            else:
+                kept.append(name)
+        subfolders[:] = kept
+        for name in names:
+            path = here / name
+            if path.suffix.lower() not in MESH_SUFFIXES:
+                continue
+            if name.startswith(".") or not path.is_file():  # hidden, or a broken link
+                skipped.append(path.relative_to(root).as_posix())
+            else:
+                files.append(path)
+    if skipped:
+        shown = ", ".join(sorted(skipped)[:5]) + (" …" if len(skipped) > 5 else "")
+        log.warning(
+            "mesh-dir %s: left out %d hidden, linked or graspdata output entries: %s",
+            root,
+            len(skipped),
+            shown,
+        )
+    return sorted(files)
+
+
 def enumerate_mesh_dir(root: Path) -> list[ObjectSource]:
-    """Every mesh file under a folder (recursively); the id keeps the relative path."""
+    """Every mesh file under a folder (recursively); the id keeps the relative path and
+    the family is the top folder (``mugs/a.obj``: ``mugs``; ShapeNet's synset)."""
     root = _require_dir(root, "mesh-dir")
-    files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix.lower() in MESH_SUFFIXES)
+    files = mesh_files(root)
     if not files:
         raise FileNotFoundError(f"mesh-dir: no {'/'.join(MESH_SUFFIXES)} files in {root}")
     stems = Counter(p.relative_to(root).with_suffix("") for p in files)
     sources = []
     for path in files:
         relative = path.relative_to(root).with_suffix("")
-        family = relative.parent.as_posix().replace("/", "_") if relative.parent.parts else "mesh"
+        # the top folder: a category folder, or ShapeNet's synset in <synset>/<id>/models/
+        family = relative.parts[0] if len(relative.parts) > 1 else "mesh"
         key = relative.as_posix().replace("/", "_")
         if stems[relative] > 1:  # part.obj and part.stl: keep both, told apart by format
             key += "_" + path.suffix.lstrip(".").lower()

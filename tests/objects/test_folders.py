@@ -99,6 +99,42 @@ def test_mesh_dir_keeps_ids_unique_when_stems_collide(tmp_path):
     assert len(set(ids)) == 2
 
 
+def test_mesh_dir_family_is_the_top_folder(tmp_path):
+    root = tmp_path / "shapenet"
+    write_mesh(root / "03797390" / "1a2b" / "models" / "model_normalized.obj", box_mesh())
+    write_mesh(root / "loose.stl", box_mesh())
+    families = {s.object_id: s.family for s in enumerate_mesh_dir(root)}
+    assert families == {
+        "mesh_03797390_1a2b_models_model_normalized": "03797390",
+        "mesh_loose": "mesh",
+    }
+
+
+def test_mesh_dir_leaves_out_hidden_linked_and_graspdata_outputs(tmp_path, caplog):
+    root = tmp_path / "meshes"
+    write_mesh(root / "mug.stl", box_mesh())
+    write_mesh(root / "cups" / "cup.obj", box_mesh())
+    # a workdir and a release built inside the folder (`objects build mesh-dir .`)
+    write_mesh(root / "graspdata-work" / "objects" / "mesh_mug" / "mesh.obj", box_mesh())
+    (root / "graspdata-work" / "objects" / "objects.parquet").write_bytes(b"PAR1")
+    release = root / "releases" / "mine" / "1.0.0"
+    write_mesh(release / "meshes" / "mesh_mug" / "mesh.obj", box_mesh())
+    (release / "manifest.json").write_text(
+        '{"kind": "grasps", "format_version": "3.1.0", "files": {}}'
+    )
+    write_mesh(root / ".cache" / "old.stl", box_mesh())
+    write_mesh(root / "._mug.stl", box_mesh())
+    (root / "gone.stl").symlink_to(tmp_path / "missing.stl")
+    (root / "loop").symlink_to(root)
+    with caplog.at_level("WARNING"):
+        ids = [s.object_id for s in enumerate_mesh_dir(root)]
+    assert ids == ["mesh_cups_cup", "mesh_mug"]
+    assert "left out 6" in caplog.text and "graspdata-work/" in caplog.text
+    # a folder that only has a manifest.json of its own is still read
+    (root / "cups" / "manifest.json").write_text('{"name": "my cups"}')
+    assert [s.object_id for s in enumerate_mesh_dir(root)] == ids
+
+
 def test_missing_folder_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="is not a folder"):
         enumerate_mesh_dir(tmp_path / "nope")
