@@ -245,15 +245,28 @@ def process_object(job: ObjectJob) -> ObjectOutcome:
     record["cache_key"] = key
     cached = _read_cached(object_dir, key)
     if cached is not None:
+        # the content is the cached one; where it was found is this run's (a moved folder)
+        cached.update({name: record[name] for name in _IDENTITY_FIELDS})
         return ObjectOutcome(cached, cache_hit=True, seconds={})
     try:
         seconds = _build(job, record, raw.data, raw.file_type)
     except MeshRejected as exc:
-        record.update(status="rejected", error=str(exc))
-        _write_rejection(object_dir, record)
-        return ObjectOutcome(record, cache_hit=False, seconds={})
+        return _rejected(object_dir, record, str(exc))
     except (ValueError, RuntimeError) as exc:  # coacd or MuJoCo refused the geometry
-        record.update(status="rejected", error=f"{type(exc).__name__}: {exc}".splitlines()[0])
-        _write_rejection(object_dir, record)
-        return ObjectOutcome(record, cache_hit=False, seconds={})
+        return _rejected(object_dir, record, f"{type(exc).__name__}: {exc}".splitlines()[0])
     return ObjectOutcome(record, cache_hit=False, seconds=seconds)
+
+
+# What a cached record takes from the current source rather than from its build.
+_IDENTITY_FIELDS = ("name", "source", "family", "source_path")
+
+
+def _rejected(object_dir: Path, record: dict[str, Any], reason: str) -> ObjectOutcome:
+    """A rejected row: identity and hashes only, none of a half-finished build's figures."""
+    blank = {name: value for name, value in record.items() if name not in _KEPT_ON_REJECTION}
+    record.update({name: None for name in blank}, status="rejected", error=reason)
+    _write_rejection(object_dir, record)
+    return ObjectOutcome(record, cache_hit=False, seconds={})
+
+
+_KEPT_ON_REJECTION = (*_IDENTITY_FIELDS, "object_id", "source_sha256", "cache_key")

@@ -9,7 +9,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from graspdata.config import ObjectSetConfig, ObjectsStageConfig
+from graspdata.atomic import sha256_file
+from graspdata.config import FOLDER_SOURCES, ObjectSetConfig, ObjectsStageConfig
 from graspdata.executors import Executor
 from graspdata.objects import folders
 from graspdata.objects.processing import (
@@ -108,10 +109,73 @@ def enumerate_sets(config: ObjectsStageConfig, seed: int) -> list[ObjectSource]:
         )
         more = f" (and {len(duplicates) - 3} more ids)" if len(duplicates) > 3 else ""
         raise ObjectSetError(
-            f"object ids appear more than once: {clashes}{more}; rename a file or give the "
-            "sets different folders"
+            f"object ids appear more than once: {clashes}{more}; an id comes from the file's "
+            "path inside its folder (mesh-dir), its folder's name (ycb-dir) or its name "
+            "(egad-dir): rename one, or build the sets into separate workdirs"
         )
     return sources
+
+
+def _merged_rows(
+    existing: list[dict[str, Any]],
+    new: list[dict[str, Any]],
+    config: ObjectsStageConfig,
+) -> list[dict[str, Any]]:
+    """The table after ``graspdata objects build`` adds ``config``'s sets to a workdir.
+
+    Rows of other sets stay. A folder set stands for what the folder holds now: its
+    earlier rows whose file is no longer built (deleted, or past ``count``) go.
+    """
+    roots = [
+        (s.source, Path(s.path).resolve()) for s in config.sets if s.source in FOLDER_SOURCES
+    ]
+    new_ids = {r["object_id"] for r in new}
+
+    def from_these_folders(row: dict[str, Any]) -> bool:
+        path = Path(row["source_path"]).resolve()
+        return any(row["source"] == kind and path.is_relative_to(root) for kind, root in roots)
+
+    kept, gone = [], []
+    for row in existing:
+        if row["object_id"] in new_ids:
+            continue
+        (gone if from_these_folders(row) else kept).append(row)
+    if gone:
+        log.warning(
+            "objects: %d object(s) whose files are no longer in the set left the table: %s",
+            len(gone),
+            ", ".join(r["object_id"] for r in gone[:5]) + (" …" if len(gone) > 5 else ""),
+        )
+    return kept + new
+
+
+def _refuse_replacing_other_files(
+    existing: list[dict[str, Any]], sources: list[ObjectSource]
+) -> None:
+    """Refuse to build over an object of the same id that another, existing file made.
+
+    Two folders can give the same id (``mA/box.stl`` and ``mB/box.stl`` are both
+    ``mesh_box``); building the second into the workdir would replace the first's
+    object without a word. A file that moved (the old path is gone) or a copy with the
+    same bytes replaces its row.
+    """
+    by_id = {row["object_id"]: row for row in existing}
+    clashes = []
+    for source in sources:
+        row = by_id.get(source.object_id)
+        if row is None or row["source_path"] == source.source_path:
+            continue
+        old, new = Path(row["source_path"]), Path(source.source_path)
+        if not (old.is_file() and new.is_file()) or old.resolve() == new.resolve():
+            continue
+        if row["source_sha256"] != sha256_file(new):
+            clashes.append(f"{source.object_id!r} ({old} in the workdir, {new} here)")
+    if clashes:
+        more = f" and {len(clashes) - 3} more" if len(clashes) > 3 else ""
+        raise ObjectSetError(
+            f"objects already in the workdir came from other files: {'; '.join(clashes[:3])}"
+            f"{more}; building would replace them. Rename the files, or use another workdir"
+        )
 
 
 def build_objects(
@@ -132,6 +196,8 @@ def build_objects(
     sources = enumerate_sets(config, seed)
     out_dir = objects_dir(workdir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    existing = read_records(workdir) if merge else []
+    _refuse_replacing_other_files(existing, sources)
     jobs = [ObjectJob(s, config.processing, out_dir) for s in sources]
     results = run_tasks(process_object, jobs, executor, "objects", show_progress)
     outcomes: dict[int, ObjectOutcome] = dict(results.values)
@@ -144,7 +210,7 @@ def build_objects(
     summary = ObjectStageSummary(failures=failures)
     summary.records = [outcomes[i].record for i in range(len(jobs))]
     summary.cache_hits = sum(o.cache_hit for o in outcomes.values())
-    rows = _merge_rows(read_records(workdir), summary.records) if merge else summary.records
+    rows = _merged_rows(existing, summary.records, config) if merge else summary.records
     summary.table = write_table(workdir, rows)
     summary.seconds = time.perf_counter() - start
     return summary
@@ -164,11 +230,6 @@ def _log_outcome(outcome: ObjectOutcome) -> None:
         )
     elif record["status"] == "repaired":
         log.info("repaired %s: %s", record["object_id"], record["error"])
-
-
-def _merge_rows(existing: list[dict[str, Any]], new: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    new_ids = {r["object_id"] for r in new}
-    return [r for r in existing if r["object_id"] not in new_ids] + new
 
 
 def _run(ctx: StageContext) -> ObjectStageSummary:

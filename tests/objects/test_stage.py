@@ -9,7 +9,7 @@ import trimesh
 
 from graspdata.config import ObjectSetConfig, ObjectsStageConfig
 from graspdata.executors import InlineExecutor, LocalProcessExecutor
-from graspdata.objects.stage import build_objects, enumerate_sets
+from graspdata.objects.stage import ObjectSetError, build_objects, enumerate_sets
 from graspdata.objects.table import read_records, table_path
 from graspdata.schemas import table_problems
 from tests.conftest import box_mesh, can_mesh, write_mesh
@@ -76,6 +76,49 @@ def test_merge_keeps_other_objects(tmp_path, mesh_folder, fast_processing):
     assert ids == ["mesh_box", "mesh_can", "mesh_garbage", "mesh_ring", "mesh_block"]
     build_objects(tmp_path, _config(other, fast_processing), merge=False)
     assert [r["object_id"] for r in read_records(tmp_path)] == ["mesh_block"]
+
+
+def test_merge_drops_what_left_the_folder_and_keeps_other_folders(
+    tmp_path, mesh_folder, fast_processing
+):
+    other = tmp_path / "other"
+    write_mesh(other / "block.stl", box_mesh((0.03, 0.03, 0.05)))
+    work = tmp_path / "work"
+    build_objects(work, _config(other, fast_processing), merge=True)
+    build_objects(work, _config(mesh_folder, fast_processing), merge=True)
+    (mesh_folder / "ring.obj").unlink()
+    summary = build_objects(work, _config(mesh_folder, fast_processing), merge=True)
+    assert summary.cache_hits == 3
+    ids = [r["object_id"] for r in read_records(work)]
+    assert ids == ["mesh_block", "mesh_box", "mesh_can", "mesh_garbage"]
+
+
+def test_merge_refuses_an_object_of_another_file_with_the_same_id(tmp_path, fast_processing):
+    first, second, work = tmp_path / "mA", tmp_path / "mB", tmp_path / "work"
+    write_mesh(first / "box.stl", box_mesh())
+    write_mesh(second / "box.stl", can_mesh())
+    build_objects(work, _config(first, fast_processing), merge=True)
+    before = table_path(work).read_bytes()
+    with pytest.raises(ObjectSetError, match=r"'mesh_box' \(.*mA/box.stl in the workdir"):
+        build_objects(work, _config(second, fast_processing), merge=True)
+    assert table_path(work).read_bytes() == before
+    # the same bytes elsewhere, or a folder that moved: the row follows the file
+    moved = tmp_path / "moved"
+    first.rename(moved)
+    summary = build_objects(work, _config(moved, fast_processing), merge=True)
+    assert summary.cache_hits == 1
+    (row,) = read_records(work)
+    assert row["source_path"] == str(moved / "box.stl")
+
+
+def test_a_rejected_row_keeps_no_figures_of_the_failed_build(tmp_path, fast_processing):
+    root = tmp_path / "meshes"
+    write_mesh(root / "needle.stl", box_mesh((0.05, 1e-6, 1e-6)))
+    (record,) = build_objects(tmp_path / "work", _config(root, fast_processing)).records
+    assert record["status"] == "rejected"
+    figures = ("scale", "extents_m", "mass_kg", "volume_m3", "n_hulls", "n_points")
+    assert {name: record[name] for name in figures} == dict.fromkeys(figures)
+    assert record["source_sha256"] and record["cache_key"]
 
 
 def test_duplicate_object_ids_across_sets_are_an_error(mesh_folder, fast_processing):
