@@ -222,7 +222,12 @@ AUDIT_FILE = "audit.json"
 
 
 def run_label_audit(
-    workdir: Path, params: SimParams, hand_name: str, n_trials: int, seed: int = 0
+    workdir: Path,
+    params: SimParams,
+    hand_name: str,
+    n_trials: int,
+    seed: int = 0,
+    object_ids: Collection[str] | None = None,
 ) -> dict[str, Any]:
     """Re-run ``n_trials`` seeded random trials of the workdir at half the timestep.
 
@@ -230,13 +235,16 @@ def run_label_audit(
     get the hold test (``graspdata.sim.audit.audit_holds``: hand fixed, 1 s, palm down
     and palm up). The summary (agreement of the success label and of the full label
     with its failure reason; under ``"hold"`` the successes held each way) is written
-    to ``WORKDIR/trials/audit.json``, from where releases record it.
+    to ``WORKDIR/trials/audit.json``, from where releases record it. ``object_ids``:
+    only these objects' trials (a run's), not files left by objects no longer in it.
     """
     from graspdata.sim.audit import LabelAudit, TrialLabel, audit_labels, select_for_audit
 
     hand = get_hand(hand_name)
     records: dict[str, dict[str, Any]] = {}
     for path in sorted(trials_dir(workdir).glob("*.parquet")):
+        if object_ids is not None and path.stem not in object_ids:
+            continue
         for row in pq.read_table(path).to_pylist():
             records[row["grasp_id"]] = row
     chosen = select_for_audit(sorted(records), n_trials, seed)
@@ -319,6 +327,7 @@ def _run(ctx: StageContext) -> SimulateStageSummary:
             hand,
             config.simulate.audit_trials,
             config.pipeline.seed,
+            object_ids={o.object_id for o in result.outcomes},
         )
         log.info("simulate: %s", format_audit(result.audit))
         log.info("simulate: %s", format_hold_audit(result.audit["hold"]))

@@ -161,6 +161,26 @@ def test_success_is_reported_per_family(workdir):
     }
 
 
+def test_label_audit_reads_only_the_run_s_objects(workdir, tmp_path):
+    """A trial file left by an object that is no longer in the run is not audited."""
+    from graspdata.sim.stage import run_label_audit
+
+    work = tmp_path / "work"
+    shutil.copytree(workdir, work)
+    table = pq.read_table(trials_dir(work) / "mesh_can.parquet")
+    ghost = table.set_column(
+        table.schema.get_field_index("object_id"), "object_id", pa.array(["gone"] * len(table))
+    ).set_column(
+        table.schema.get_field_index("grasp_id"),
+        "grasp_id",
+        pa.array([f"gone-{i}" for i in range(len(table))]),
+    )
+    pq.write_table(ghost, trials_dir(work) / "gone.parquet")  # its object folder is gone
+    params = SimulateStageConfig().sim_params()
+    report = run_label_audit(work, params, "dlr_hit_2", 30, seed=1, object_ids={"mesh_can"})
+    assert report["n_trials"] == len(table) == 24
+
+
 def test_label_audit_is_written_and_counted(workdir, tmp_path):
     from graspdata.sim.stage import AUDIT_FILE, run_label_audit
 
