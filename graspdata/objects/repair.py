@@ -9,6 +9,7 @@ units and scale, then topology (degenerate faces, bodies, holes).
 from __future__ import annotations
 
 import io
+import json
 import logging
 from dataclasses import dataclass, field
 
@@ -46,6 +47,8 @@ def parse_mesh(raw: RawMesh) -> trimesh.Trimesh:
     """Parse raw bytes into one triangle mesh (scenes are concatenated)."""
     if not raw.data.strip():
         raise MeshRejected("empty file")
+    if raw.file_type == "gltf":
+        _require_embedded_buffers(raw.data)
     logging.getLogger("trimesh").setLevel(logging.ERROR)
     try:
         loaded = trimesh.load(
@@ -58,6 +61,26 @@ def parse_mesh(raw: RawMesh) -> trimesh.Trimesh:
     # Geometry only: texture coordinates and normals are what split a textured OBJ at
     # its UV seams (one position, several vertices), and nothing downstream uses them.
     return trimesh.Trimesh(vertices=loaded.vertices, faces=loaded.faces, process=False)
+
+
+def _require_embedded_buffers(data: bytes) -> None:
+    """A ``.gltf`` is read from its bytes alone, and only those bytes are hashed for the
+    cache: one whose buffers are separate files (trimesh's default export) is refused."""
+    try:
+        document = json.loads(data)
+    except ValueError:
+        return  # the parser says what is wrong
+    buffers = document.get("buffers", []) if isinstance(document, dict) else []
+    external = [
+        str(b.get("uri"))
+        for b in buffers
+        if isinstance(b, dict) and b.get("uri") and not str(b["uri"]).startswith("data:")
+    ]
+    if external:
+        raise MeshRejected(
+            f"a .gltf whose buffers are separate files ({', '.join(external[:3])}) is not "
+            "read: export it as .glb, or with embedded buffers"
+        )
 
 
 def _parser_message(error: Exception, limit: int = 160) -> str:

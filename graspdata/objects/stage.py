@@ -126,9 +126,7 @@ def _merged_rows(
     Rows of other sets stay. A folder set stands for what the folder holds now: its
     earlier rows whose file is no longer built (deleted, or past ``count``) go.
     """
-    roots = [
-        (s.source, Path(s.path).resolve()) for s in config.sets if s.source in FOLDER_SOURCES
-    ]
+    roots = [(s.source, Path(s.path).resolve()) for s in config.sets if s.source in FOLDER_SOURCES]
     new_ids = {r["object_id"] for r in new}
 
     def from_these_folders(row: dict[str, Any]) -> bool:

@@ -88,6 +88,15 @@ def test_face_indices_outside_the_vertices_are_rejected():
             validate_and_repair(RawMesh(text.encode(), "ply"), CONFIG)
 
 
+def test_a_gltf_with_separate_buffer_files_is_refused_by_name(tmp_path):
+    files = box_mesh().export(file_type="gltf")  # {"model.gltf": ..., "gltf_buffer_0.bin": ...}
+    (name,) = [n for n in files if n.endswith(".gltf")]
+    with pytest.raises(MeshRejected, match=r"buffers are separate files \(gltf_buffer_0.bin, "):
+        validate_and_repair(RawMesh(files[name], "gltf"), CONFIG)
+    embedded = box_mesh().export(file_type="gltf", embed_buffers=True)
+    assert validate_and_repair(RawMesh(embedded["model.gltf"], "gltf"), CONFIG).mesh.is_watertight
+
+
 def test_a_parser_failure_says_what_the_parser_said():
     with pytest.raises(MeshRejected, match=r"cannot parse as ply: \w+Error: \S"):
         validate_and_repair(RawMesh(b"ply\nformat ascii 1.0\nelement vertex x\n", "ply"), CONFIG)
