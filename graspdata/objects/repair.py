@@ -208,6 +208,20 @@ def _body_volume(body: trimesh.Trimesh) -> float:
         return 0.0
 
 
+def _boxes_meet(bodies: list[trimesh.Trimesh]) -> bool:
+    """Whether the bounding boxes of some two bodies touch or overlap (parts of one model,
+    as CAD and ShapeNet models are made, rather than separate objects)."""
+    bounds = np.array([body.bounds for body in bodies])  # (n, 2, 3)
+    slack = 1e-6 * float(np.ptp(bounds.reshape(-1, 3), axis=0).max())
+    for first in range(len(bodies)):
+        for second in range(first + 1, len(bodies)):
+            low = np.maximum(bounds[first, 0], bounds[second, 0])
+            high = np.minimum(bounds[first, 1], bounds[second, 1])
+            if np.all(low <= high + slack):
+                return True
+    return False
+
+
 def _single_body(
     mesh: trimesh.Trimesh, config: ProcessingConfig
 ) -> tuple[trimesh.Trimesh, str | None]:
@@ -219,6 +233,11 @@ def _single_body(
     substantial = np.flatnonzero(shares >= config.fragment_volume_fraction)
     if len(substantial) > 1:
         listed = ", ".join(f"{100 * s:.0f}%" for s in sorted(shares[substantial], reverse=True))
+        if _boxes_meet([bodies[i] for i in substantial]):
+            raise MeshRejected(
+                f"{len(substantial)} separate surfaces that touch or overlap (shares {listed}): "
+                "parts are not merged into one solid; join them into one closed surface"
+            )
         raise MeshRejected(f"{len(substantial)} disjoint bodies (shares {listed})")
     kept = bodies[int(np.argmax(shares))]
     return kept, f"dropped {len(bodies) - 1} small disjoint fragment(s)"

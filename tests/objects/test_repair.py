@@ -143,6 +143,14 @@ def test_two_disjoint_bodies_are_rejected():
         validate_and_repair(_raw(trimesh.util.concatenate([first, second])), CONFIG)
 
 
+def test_parts_that_overlap_are_named_as_such():
+    body = box_mesh()
+    handle = box_mesh((0.02, 0.03, 0.05))
+    handle.apply_translation([0.03, 0.0, 0.0])  # sticks into the body, as a mug's handle
+    with pytest.raises(MeshRejected, match=r"2 separate surfaces that touch or overlap"):
+        validate_and_repair(_raw(trimesh.util.concatenate([body, handle])), CONFIG)
+
+
 def test_tiny_debris_is_dropped():
     body = box_mesh()
     debris = box_mesh((0.003, 0.003, 0.003))
