@@ -188,7 +188,7 @@ def read_scales(path: Path) -> dict[str, float]:
 
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's CSV starts with a BOM
     except OSError as error:
         raise ValueError(f"scales file {path}: {error.strerror or error}") from None
     if path.suffix.lower() == ".json":
@@ -200,14 +200,16 @@ def read_scales(path: Path) -> dict[str, float]:
             raise ValueError(f"scales file {path}: expected an object {{name: scale}}")
         pairs = list(entries.items())
     else:
-        rows = list(csv.DictReader(text.splitlines()))
-        if rows and not {"name", "scale"} <= set(rows[0]):
+        reader = csv.DictReader(text.splitlines(), skipinitialspace=True)
+        columns = {(c or "").strip() for c in reader.fieldnames or ()}
+        if not {"name", "scale"} <= columns:
             raise ValueError(f"scales file {path}: needs the columns name,scale")
+        rows = [{(k or "").strip(): v for k, v in row.items()} for row in reader]
         pairs = [(row["name"], row["scale"]) for row in rows]
     scales: dict[str, float] = {}
     for name, value in pairs:
         try:
-            scale = float(value)
+            scale = float("nan") if isinstance(value, bool) else float(value)
         except (TypeError, ValueError):
             scale = float("nan")
         if not scale > 0 or scale == float("inf"):
@@ -235,10 +237,16 @@ def apply_scales(
         if file.is_relative_to(root):
             relative = file.relative_to(root)
             keys += [relative.as_posix(), relative.with_suffix("").as_posix()]
-        match = next((k for k in keys if k in scales), None)
-        if match is not None:
-            used.add(match)
-            source = replace(source, scale=scales[match])
+        matches = sorted({k for k in keys if k in scales})
+        if len({scales[k] for k in matches}) > 1:
+            given = ", ".join(f"{k!r}: {scales[k]:g}" for k in matches)
+            raise ValueError(
+                f"scales file {origin}: {source.source_path} is named with different "
+                f"scales ({given})"
+            )
+        if matches:
+            used.update(matches)
+            source = replace(source, scale=scales[matches[0]])
         scaled.append(source)
     unknown = sorted(set(scales) - used)
     if unknown:

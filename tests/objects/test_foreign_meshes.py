@@ -170,6 +170,28 @@ def test_scales_files_are_read_and_checked(tmp_path):
         read_scales(bad)
 
 
+def test_scales_files_as_people_write_them(tmp_path):
+    root = tmp_path / "meshes"
+    write_mesh(root / "a.stl", trimesh.creation.box((1, 1, 1)))
+    write_mesh(root / "b.stl", trimesh.creation.box((1, 1, 1)))
+    sheet = tmp_path / "scales.csv"  # a spreadsheet's export: a BOM, spaces after commas
+    sheet.write_bytes("name, scale\na, 0.1\nb.stl, 0.2\n".encode("utf-8-sig"))
+    table = read_scales(sheet)
+    assert table == {"a": 0.1, "b.stl": 0.2}
+    same = tmp_path / "same.json"  # two names of one file, one scale: fine
+    same.write_text('{"a": 0.1, "a.stl": 0.1}')
+    (source, _) = apply_scales(enumerate_mesh_dir(root), root, read_scales(same), str(same))
+    assert source.scale == 0.1
+    clash = tmp_path / "clash.json"
+    clash.write_text('{"a": 0.1, "a.stl": 0.2}')
+    with pytest.raises(ValueError, match=r"a.stl is named with different scales"):
+        apply_scales(enumerate_mesh_dir(root), root, read_scales(clash), str(clash))
+    truth = tmp_path / "true.json"
+    truth.write_text('{"a": true}')
+    with pytest.raises(ValueError, match="'a' has no positive scale"):
+        read_scales(truth)
+
+
 def test_an_inertia_that_is_not_positive_definite_is_a_reason_not_a_crash():
     """A mesh that is no closed solid (here inside out) must not reach MuJoCo's compiler."""
     from graspdata.objects.processing import _mass_properties
