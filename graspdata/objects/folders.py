@@ -11,7 +11,6 @@ import json
 import logging
 import os
 import re
-from collections import Counter
 from pathlib import Path
 
 from graspdata.objects.sources import ObjectSource, safe_object_id
@@ -155,14 +154,18 @@ def enumerate_mesh_dir(root: Path) -> list[ObjectSource]:
     files = mesh_files(root)
     if not files:
         raise FileNotFoundError(f"mesh-dir: no {'/'.join(MESH_SUFFIXES)} files in {root}")
-    stems = Counter(p.relative_to(root).with_suffix("") for p in files)
+    # part.obj and part.stl: both kept; the first format of MESH_SUFFIXES keeps the plain
+    # id, so adding a file of another format does not rename an object already built
+    first_format: dict[Path, Path] = {}
+    for path in sorted(files, key=lambda p: MESH_SUFFIXES.index(p.suffix.lower())):
+        first_format.setdefault(path.relative_to(root).with_suffix(""), path)
     sources = []
     for path in files:
         relative = path.relative_to(root).with_suffix("")
         # the top folder: a category folder, or ShapeNet's synset in <synset>/<id>/models/
         family = relative.parts[0] if len(relative.parts) > 1 else "mesh"
         key = relative.as_posix().replace("/", "_")
-        if stems[relative] > 1:  # part.obj and part.stl: keep both, told apart by format
+        if first_format[relative] != path:
             key += "_" + path.suffix.lstrip(".").lower()
         sources.append(
             ObjectSource(

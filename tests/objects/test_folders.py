@@ -96,7 +96,13 @@ def test_mesh_dir_keeps_ids_unique_when_stems_collide(tmp_path):
     write_mesh(root / "part.stl", box_mesh())
     write_mesh(root / "part.obj", box_mesh())
     ids = [s.object_id for s in enumerate_mesh_dir(root)]
-    assert len(set(ids)) == 2
+    assert ids == ["mesh_part", "mesh_part_stl"]  # sorted by path: part.obj, part.stl
+    write_mesh(root / "part.ply", box_mesh())  # a third format renames neither
+    assert [s.object_id for s in enumerate_mesh_dir(root)] == [
+        "mesh_part",
+        "mesh_part_ply",
+        "mesh_part_stl",
+    ]
 
 
 def test_mesh_dir_family_is_the_top_folder(tmp_path):
