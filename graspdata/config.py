@@ -24,7 +24,7 @@ from pydantic import (
     model_validator,
 )
 
-from graspdata.stages import STAGE_NAMES, stage_order_problem
+from graspdata.stages import STAGE_NAMES, stage_order_problem, upstream_stages
 
 
 def _known_hand(name: str) -> str:
@@ -595,6 +595,18 @@ class PipelineConfig(StrictModel):
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain JSON-able data."""
         return self.model_dump(mode="json")
+
+    def resolved_for(self, stage: str) -> dict[str, Any]:
+        """The resolved config as far as ``stage``'s output depends on it: the pipeline's
+        name and seed, the listed stages among ``stage`` and those it reads, and their
+        sections. A release records this, so changing another stage's section (a Cornell
+        benchmark list, an evaluation's predictions) leaves the release as it was.
+        """
+        needed = upstream_stages(stage)
+        data = self.resolved()
+        pipeline = {**data["pipeline"]}
+        pipeline["stages"] = [s for s in pipeline["stages"] if s in needed]
+        return {"pipeline": pipeline, **{name: data[name] for name in needed if name in data}}
 
 
 def _format_location(location: tuple[Any, ...]) -> str:

@@ -45,6 +45,18 @@ STAGE_NAMES: tuple[str, ...] = tuple(entry.name for entry in REGISTRY)
 STAGE_READS: dict[str, tuple[str, ...]] = {entry.name: entry.reads for entry in REGISTRY}
 
 
+def upstream_stages(stage: str) -> tuple[str, ...]:
+    """``stage`` and every stage whose output it reads, directly or not, in pipeline order."""
+    needed = {stage}
+    pending = [stage]
+    while pending:
+        for read in STAGE_READS.get(pending.pop(), ()):
+            if read not in needed:
+                needed.add(read)
+                pending.append(read)
+    return tuple(name for name in STAGE_NAMES if name in needed)
+
+
 def stage_order_problem(stages: list[str]) -> str | None:
     """Why ``stages`` cannot run in this order (a stage before one it reads), or None."""
     for stage in stages:

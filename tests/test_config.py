@@ -106,3 +106,34 @@ def test_invalid_toml_and_missing_file(tmp_path):
         load_config(bad)
     with pytest.raises(ConfigError, match="no such file"):
         load_config(Path(tmp_path / "missing.toml"))
+
+
+def test_a_release_records_only_the_sections_its_stages_read():
+    """Changing another stage's section (Cornell's benchmarks, the evaluation) must not
+    change what the grasp release records, or republishing it would be refused."""
+    config = load_config(pipeline_path("quickstart"))
+    grasps = config.resolved_for("release")
+    assert set(grasps) == {
+        "pipeline",
+        "objects",
+        "sample",
+        "simulate",
+        "filter",
+        "split",
+        "release",
+    }
+    assert "cornell" not in grasps["pipeline"]["stages"]
+    assert set(config.resolved_for("cornell")) == {"pipeline", "objects", "cornell"}
+    assert set(config.resolved_for("tactile")) == {"pipeline", "objects", "tactile"}
+    data = config.resolved()
+    data["cornell"]["benchmarks"] = ["shape"]
+    data["pipeline"]["stages"] = [s for s in data["pipeline"]["stages"] if s != "tactile"]
+    data["sample"]["candidates_per_object"] += 1
+    changed = parse_config(data, origin="test")
+    assert changed.resolved_for("tactile") == config.resolved_for("tactile") | {
+        "pipeline": {**config.resolved_for("tactile")["pipeline"], "stages": ["objects"]}
+    }
+    assert changed.resolved_for("cornell") != config.resolved_for("cornell")
+    assert changed.resolved_for("release") != grasps  # the sample section is the release's
+    data["sample"]["candidates_per_object"] -= 1
+    assert parse_config(data, origin="test").resolved_for("release") == grasps

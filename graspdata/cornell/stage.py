@@ -130,7 +130,7 @@ def publish_cornell_release(
             section.license,
             summary.benchmarks,
             summary.synthesis.manifest,
-            config.resolved(),
+            config.resolved_for("cornell"),
         ),
         data_cards_dir,
         new_version_hint="publish under a new cornell.version",

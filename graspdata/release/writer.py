@@ -162,7 +162,7 @@ def _manifest_core(
     mjcf: str,
     points_per_cloud: int,
 ) -> dict[str, Any]:
-    config = plan.config.resolved()
+    config = plan.config.resolved_for("release")
     hand = plan.hand
     reasons = plan.filter_result.reason_counts
     return {

@@ -105,7 +105,7 @@ def release_settings(config: PipelineConfig) -> TactileReleaseSettings:
         force_levels_ma=list(section.force_levels_ma),
         directions=list(section.directions),
         trials_per_condition=section.trials_per_condition,
-        pipeline_config=config.resolved(),
+        pipeline_config=config.resolved_for("tactile"),
     )
 
 

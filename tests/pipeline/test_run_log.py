@@ -91,7 +91,12 @@ def test_the_release_manifest_holds_the_resolved_config(finished_run):
     work, _, summary = finished_run
     manifest = json.loads((summary.release.path / "manifest.json").read_text())
     resolved = json.loads((work / "pipeline.resolved.json").read_text())
-    assert manifest["pipeline_config"] == resolved
+    used = ("objects", "sample", "simulate", "filter", "split", "release")
+    stages = [s for s in resolved["pipeline"]["stages"] if s in used]
+    assert manifest["pipeline_config"] == {
+        "pipeline": {**resolved["pipeline"], "stages": stages},
+        **{name: resolved[name] for name in used},
+    }
 
 
 def test_bad_executor_options_are_one_line_usage_errors(tmp_path):
