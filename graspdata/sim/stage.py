@@ -11,6 +11,7 @@ key; a rerun with the same inputs skips the object, so runs resume.
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from collections.abc import Collection
@@ -46,7 +47,13 @@ from graspdata.stage import (
     percent,
 )
 from graspdata.trial_params import TRIAL_PARAMS_FILE, SimParams, trial_params_payload
-from graspdata.workdir import candidates_dir, objects_dir, read_cache_key, trials_dir
+from graspdata.workdir import (
+    candidates_dir,
+    objects_dir,
+    read_cache_key,
+    trial_path,
+    trials_dir,
+)
 
 log = logging.getLogger(__name__)
 
@@ -228,6 +235,7 @@ def run_label_audit(
     n_trials: int,
     seed: int = 0,
     object_ids: Collection[str] | None = None,
+    cache_key: str | None = None,
 ) -> dict[str, Any]:
     """Re-run ``n_trials`` seeded random trials of the workdir at half the timestep.
 
@@ -237,6 +245,7 @@ def run_label_audit(
     with its failure reason; under ``"hold"`` the successes held each way) is written
     to ``WORKDIR/trials/audit.json``, from where releases record it. ``object_ids``:
     only these objects' trials (a run's), not files left by objects no longer in it.
+    ``cache_key`` (``audit_key``) is stored with it, so a rerun of the same trials reuses it.
     """
     from graspdata.sim.audit import LabelAudit, TrialLabel, audit_labels, select_for_audit
 
@@ -261,8 +270,45 @@ def run_label_audit(
     summary = LabelAudit.combine(audits).to_dict() if audits else {"n_trials": 0}
     summary["seed"] = seed
     summary["hold"] = _hold_audit(workdir, params, hand, records, n_trials, seed)
-    write_json_atomic(trials_dir(workdir) / AUDIT_FILE, summary)
+    keyed = summary if cache_key is None else {**summary, AUDIT_KEY: cache_key}
+    write_json_atomic(trials_dir(workdir) / AUDIT_FILE, keyed)
     return summary
+
+
+AUDIT_KEY = "cache_key"  # in audit.json: the trials and settings it audited
+
+
+def audit_key(
+    workdir: Path,
+    object_ids: Collection[str],
+    params: SimParams,
+    hand: str,
+    n_trials: int,
+    seed: int,
+) -> str:
+    """What an audit's figures depend on: every audited object's trial file (by its cache
+    key), the trial parameters, the hand, the sample size and the seed."""
+    trial_keys = {oid: read_cache_key(trial_path(workdir, oid)) for oid in sorted(object_ids)}
+    return sha256_json(
+        {
+            "trials": trial_keys,
+            "params_sha256": params.params_hash(),
+            "hand": hand,
+            "n_trials": n_trials,
+            "seed": seed,
+        }
+    )
+
+
+def _cached_audit(path: Path, key: str) -> dict[str, Any] | None:
+    """The audit in ``path`` when it audited what ``key`` names, else None."""
+    try:
+        audit = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(audit, dict) or audit.pop(AUDIT_KEY, None) != key:
+        return None
+    return audit
 
 
 def _hold_audit(
@@ -318,19 +364,36 @@ def _run(ctx: StageContext) -> SimulateStageSummary:
             success_by_family(ctx.workdir, {o.object_id for o in result.outcomes})
         ),
     )
+    object_ids = {o.object_id for o in result.outcomes}
+    audit_path = trials_dir(ctx.workdir) / AUDIT_FILE
     if config.simulate.audit_trials:
         from graspdata.sim.audit import format_audit, format_hold_audit
 
-        result.audit = run_label_audit(
+        params = config.simulate.sim_params()
+        key = audit_key(
             ctx.workdir,
-            config.simulate.sim_params(),
+            object_ids,
+            params,
             hand,
             config.simulate.audit_trials,
             config.pipeline.seed,
-            object_ids={o.object_id for o in result.outcomes},
         )
+        result.audit = _cached_audit(audit_path, key)
+        if result.audit is None:
+            result.audit = run_label_audit(
+                ctx.workdir,
+                params,
+                hand,
+                config.simulate.audit_trials,
+                config.pipeline.seed,
+                object_ids=object_ids,
+                cache_key=key,
+            )
         log.info("simulate: %s", format_audit(result.audit))
         log.info("simulate: %s", format_hold_audit(result.audit["hold"]))
+    elif audit_path.is_file():
+        # an audit of other trials (an earlier run's): a release must not publish it
+        audit_path.unlink()
     for object_id, error in result.failures.items():
         log.warning("simulate failed for %s: %s", object_id, error)
     return result

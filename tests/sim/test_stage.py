@@ -181,6 +181,38 @@ def test_label_audit_reads_only_the_run_s_objects(workdir, tmp_path):
     assert report["n_trials"] == len(table) == 24
 
 
+def test_an_audit_is_reused_for_the_same_trials_and_removed_when_not_asked(
+    workdir, tmp_path, monkeypatch
+):
+    """audit.json is published with the release: it must describe the trials there are."""
+    from typer.testing import CliRunner
+
+    import graspdata.sim.stage as sim_stage
+    from graspdata.cli.main import app
+
+    work = tmp_path / "work"
+    shutil.copytree(workdir, work)
+    (trials_dir(work) / sim_stage.AUDIT_FILE).unlink(missing_ok=True)
+    runner = CliRunner()
+
+    def simulate(*extra):
+        result = runner.invoke(app, ["--quiet", "simulate", "-w", str(work), "-j", "1", *extra])
+        assert result.exit_code == 0, result.output
+
+    simulate("--audit", "3")
+    first = json.loads((trials_dir(work) / sim_stage.AUDIT_FILE).read_text())
+    assert first["n_trials"] == 3 and sim_stage.AUDIT_KEY in first
+
+    def no_audit(*args, **kwargs):
+        raise AssertionError("the same trials were audited again")
+
+    monkeypatch.setattr(sim_stage, "run_label_audit", no_audit)
+    simulate("--audit", "3")
+    assert json.loads((trials_dir(work) / sim_stage.AUDIT_FILE).read_text()) == first
+    simulate()  # no audit asked: the old one would describe nothing of this run
+    assert not (trials_dir(work) / sim_stage.AUDIT_FILE).exists()
+
+
 def test_label_audit_is_written_and_counted(workdir, tmp_path):
     from graspdata.sim.stage import AUDIT_FILE, run_label_audit
 
