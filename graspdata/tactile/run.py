@@ -144,10 +144,7 @@ def _run(ctx: StageContext) -> TactileRunSummary:
         ctx.show_progress,
         publish=bool(ctx.options.get("publish", True)),
     )
-    trials = result.trials
-    if trials.failures and not ctx.options.get("report_failures", False):
-        name, error = next(iter(trials.failures.items()))
-        raise RuntimeError(f"tactile: {len(trials.failures)} job(s) failed, e.g. {name}: {error}")
+    trials = result.trials  # failed jobs are the stage line's: the runner reports them
     log.info(
         "tactile: %d trials, %d successful on %d jobs; release %s",
         trials.n_trials,
@@ -177,8 +174,11 @@ def _line(result: TactileRunSummary, seconds: float) -> StageLine:
 
 def _status(ctx: StatusContext) -> StageStatus:
     """Per (object, weight level) job: its shard's cache key against the expected one."""
-    jobs = tactile_jobs(ctx.workdir, ctx.config)
-    failed_names = ctx.run.failed.get("tactile", {})
+    try:
+        jobs = tactile_jobs(ctx.workdir, ctx.config)
+    except ValueError as error:  # no object table yet (a first run in its object stage)
+        return StageStatus("tactile", "pending", pending=1, detail=f"waits for objects: {error}")
+    failed_names = ctx.run.failed.get("tactile", {})  # the run log names a job's object
     done = pending = stale = failed = 0
     for job in jobs:
         if job.arrays_path.is_file() and (
@@ -186,7 +186,7 @@ def _status(ctx: StatusContext) -> StageStatus:
             == job_cache_key(job, get_hand(job.hand_name).model_sha256)
         ):
             done += 1
-        elif job.name in failed_names:
+        elif job.name in failed_names or job.object_id in failed_names:
             failed += 1
         elif job.table_path.is_file():
             stale += 1

@@ -71,3 +71,21 @@ image_height_px = 24
         "done",
         f"jobs {jobs}/{jobs}",
     )
+
+    # a job whose shard cannot be written fails as a task: reported, not a traceback
+    (shard,) = [p for p in (tmp_path / "w" / "tactile").rglob("*__empty.npz")][:1]
+    shard.unlink()
+    shard.with_suffix(".parquet").unlink()
+    shard.mkdir()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(tmp_path)
+        failed = CliRunner().invoke(app, args)
+    assert failed.exit_code == 1, failed.output
+    assert "Traceback" not in failed.output and "incomplete: tactile" in failed.output
+    statuses = {s.stage: s for s in workdir_status(tmp_path / "w", releases)}
+    assert statuses["tactile"].failed == 1, statuses["tactile"]
+
+    # status while a first run is in its object stage: no object table yet
+    (tmp_path / "w" / "objects" / "objects.parquet").unlink()
+    statuses = {s.stage: s for s in workdir_status(tmp_path / "w", releases)}
+    assert statuses["tactile"].state == "pending"
