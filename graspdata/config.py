@@ -174,6 +174,11 @@ class ObjectSetConfig(StrictModel):
             raise ValueError(f"source {self.source!r} is procedural: it is built in metres")
         if self.cells is not None and self.source != "egad-like":
             raise ValueError("cells applies to the egad-like source only")
+        for cell in self.cells or ():
+            if not re.fullmatch(r"[A-G][0-6]", cell):
+                raise ValueError(f"cells: {cell!r} is not an egad-like evaluation cell (A0 … G6)")
+        if self.cells is not None and len(set(self.cells)) < len(self.cells):
+            raise ValueError("cells: a cell is listed twice")
         return self
 
 
@@ -676,9 +681,17 @@ def load_config(path: Path) -> PipelineConfig:
     """Read and validate a pipeline TOML file."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: a folder, not a pipeline config file") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            f"{path}: not UTF-8 text ({error.reason} at byte {error.start})"
+        ) from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read ({error.strerror or error})") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML ({error})") from None
     return parse_config(data, origin=path.name, base_dir=path.parent)

@@ -29,7 +29,7 @@ from graspdata.runs.lock import workdir_lock
 from graspdata.runs.log import ObservedExecutor, RunLog
 from graspdata.runs.signals import signal_of
 from graspdata.runs.summary import PipelineSummary, stage_line
-from graspdata.stage import StageContext, get_stage
+from graspdata.stage import StageContext, StageInputError, get_stage
 from graspdata.stages import STAGE_READS
 from graspdata.workdir import RESOLVED_CONFIG
 
@@ -74,7 +74,10 @@ def run_pipeline(
     (``StageContext.options``).
     """
     workdir = Path(workdir)
-    workdir.mkdir(parents=True, exist_ok=True)
+    try:
+        workdir.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise StageInputError(f"{workdir}: the workdir is a file, not a folder") from None
     releases_dir = releases_folder(config, releases_dir)
     selected = list(config.pipeline.stages if stages is None else stages)
     for name in selected:  # a bad hand folder is found now, not after the object stage

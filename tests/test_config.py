@@ -77,6 +77,10 @@ def test_quickstart_is_found_by_name():
             ),
             r"SimParams\.timestep_s must be a finite number, got 'nan'",
         ),
+        (
+            lambda d: d["objects"]["sets"][0].update(source="egad-like", cells=["A0", "Z9"]),
+            r"objects\.sets\[0\]: cells: 'Z9' is not an egad-like evaluation cell",
+        ),
     ],
 )
 def test_bad_config_names_the_key(mutate, message):
@@ -106,6 +110,26 @@ def test_invalid_toml_and_missing_file(tmp_path):
         load_config(bad)
     with pytest.raises(ConfigError, match="no such file"):
         load_config(Path(tmp_path / "missing.toml"))
+    with pytest.raises(ConfigError, match="a folder, not a pipeline config file"):
+        load_config(tmp_path)
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes('[pipeline]\nname = "caf\xe9"\n'.encode("latin-1"))
+    with pytest.raises(ConfigError, match="latin.toml: not UTF-8 text"):
+        load_config(latin)
+
+
+def test_a_folder_set_that_cannot_be_read_is_one_line_before_any_build(tmp_path):
+    from graspdata.objects.stage import ObjectSetError, enumerate_sets
+
+    config = parse_config(
+        {
+            "pipeline": {"name": "p", "stages": ["objects"]},
+            "objects": {"sets": [{"source": "mesh-dir", "path": str(tmp_path / "nope")}]},
+        },
+        origin="p.toml",
+    )
+    with pytest.raises(ObjectSetError, match="nope is not a folder"):
+        enumerate_sets(config.objects, seed=0)
 
 
 def test_a_release_records_only_the_sections_its_stages_read():
@@ -137,3 +161,14 @@ def test_a_release_records_only_the_sections_its_stages_read():
     assert changed.resolved_for("release") != grasps  # the sample section is the release's
     data["sample"]["candidates_per_object"] -= 1
     assert parse_config(data, origin="test").resolved_for("release") == grasps
+
+
+def test_a_workdir_that_is_a_file_is_one_line(tmp_path):
+    from graspdata.pipeline import run_pipeline
+    from graspdata.stage import StageInputError
+
+    taken = tmp_path / "work"
+    taken.write_text("not a folder")
+    config = load_config(pipeline_path("quickstart"))
+    with pytest.raises(StageInputError, match="the workdir is a file, not a folder"):
+        run_pipeline(config, taken, workers=1, show_progress=False)

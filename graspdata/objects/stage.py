@@ -59,7 +59,17 @@ class ObjectStageSummary:
 
 
 def enumerate_set(set_config: ObjectSetConfig, seed: int) -> list[ObjectSource]:
-    """The sources one configured set stands for."""
+    """The sources one configured set stands for; a folder or scales file that cannot be
+    read is an ``ObjectSetError`` (one line, before any object is built)."""
+    try:
+        return _enumerate_set(set_config, seed)
+    except (OSError, ValueError) as error:
+        if set_config.source not in FOLDER_SOURCES:
+            raise
+        raise ObjectSetError(str(error)) from None
+
+
+def _enumerate_set(set_config: ObjectSetConfig, seed: int) -> list[ObjectSource]:
     set_seed = set_config.seed if set_config.seed is not None else seed
     if set_config.source == "ycb-like":
         from graspdata.objects import ycb_like
