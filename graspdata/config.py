@@ -593,7 +593,9 @@ class PipelineConfig(StrictModel):
     @model_validator(mode="after")
     def _check_stage_sections(self) -> PipelineConfig:
         for stage in self.pipeline.stages:
-            if getattr(self, stage, None) is None:
+            # a stage that takes settings has a section model here; one that takes none
+            # (the README's smallest stage) needs no section
+            if stage in type(self).model_fields and getattr(self, stage) is None:
                 raise ValueError(f"stage {stage!r} is listed but has no [{stage}] section")
         return self
 

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 from typing import get_args
 
 from typer.testing import CliRunner
@@ -49,6 +52,28 @@ def test_a_single_stage_command_takes_the_lock_and_writes_a_run_log(finished_run
     assert (work / "pipeline.resolved.json").read_bytes() == resolved  # still the run's config
     status = json.loads(runner.invoke(app, ["status", str(work), "--json"]).output)
     assert status["stages"][0]["state"] == "done"  # a later filter run interrupts no objects
+
+
+def test_a_config_can_list_a_new_stage_that_takes_no_settings(finished_run, tmp_path):
+    """As a user adds one: a registry line read when graspdata is imported, and a config
+    that lists the stage with no section of its own (a fresh interpreter, as `graspdata`)."""
+    work = shutil.copytree(finished_run[0], tmp_path / "work")
+    script = f"""
+import graspdata.stages as stages
+line = stages.StageEntry("inventory", ("objects",), "tests.pipeline.example_stage")
+stages.REGISTRY = (*stages.REGISTRY, line)
+stages.STAGE_NAMES = tuple(entry.name for entry in stages.REGISTRY)
+stages.STAGE_READS = {{entry.name: entry.reads for entry in stages.REGISTRY}}
+from graspdata.config import parse_config
+from graspdata.pipeline import run_pipeline
+config = parse_config({{"pipeline": {{"name": "count", "stages": ["inventory"]}}}})
+print("counted", run_pipeline(config, {str(work)!r}, workers=1, show_progress=False).inventory)
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=Path.cwd(), check=False
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "counted 3" in done.stdout
 
 
 def test_a_new_stage_is_one_module_and_one_registry_line(finished_run, tmp_path, monkeypatch):
