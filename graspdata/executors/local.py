@@ -74,6 +74,13 @@ class InlineExecutor(Executor):
                 yield TaskResult(index, error=describe_exception(exc))
 
 
+# What a task whose worker died is told: the usual causes, and the one a script can fix.
+WORKER_DIED = (
+    "worker process died (a native crash, out of memory, or a worker that could not start: "
+    "a script that calls graspdata at its top level needs if __name__ == '__main__':)"
+)
+
+
 class LocalProcessExecutor(Executor):
     """A pool of ``spawn``-ed worker processes.
 
@@ -148,7 +155,7 @@ class LocalProcessExecutor(Executor):
             return TaskResult(index, value=self._get_pool().submit(fn, items[index]).result())
         except BrokenProcessPool:
             self.close()
-            return TaskResult(index, error="worker process died (native crash or out of memory)")
+            return TaskResult(index, error=WORKER_DIED)
         except Exception as exc:  # noqa: BLE001 - a task's failure is data
             return TaskResult(index, error=describe_exception(exc))
 
