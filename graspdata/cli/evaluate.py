@@ -78,6 +78,12 @@ def evaluate_command(
     except (PredictionsError, SourceError) as error:
         raise fail(str(error), code=2) from None
     report = summary.results["evaluate"]
+    if report.failures:
+        listed = "; ".join(f"{k}: {v}" for k, v in sorted(report.failures.items())[:3])
+        raise fail(
+            f"incomplete: evaluate: {len(report.failures)} task(s) failed ({listed}); "
+            "no report written; a rerun resumes"
+        )
     if as_json:
         out.print(json.dumps(report.summary, indent=2, sort_keys=True))
         return

@@ -107,7 +107,11 @@ def run_evaluation(
     executor: Any = None,
     show_progress: bool = False,
 ) -> EvaluationReport:
-    """Evaluate ``settings.predictions`` against ``settings.objects`` into ``out_dir``."""
+    """Evaluate ``settings.predictions`` against ``settings.objects`` into ``out_dir``.
+
+    Failed tasks are the report's ``failures`` (the runner's stage line counts them), and
+    then no outcomes or summary are written.
+    """
     started = time.perf_counter()
     source = open_source(settings.objects)
     tables = [
@@ -118,9 +122,11 @@ def run_evaluation(
     rule = rule_for(settings, source.params)
     plan = plan_evaluation(tables, source, out_dir, rule, settings.penetration)
     tasks, failures = run_planned(plan, executor, show_progress)
-    if failures:
-        listed = "; ".join(f"{k}: {v}" for k, v in sorted(failures.items())[:3])
-        raise RuntimeError(f"{len(failures)} evaluation tasks failed ({listed}); rerun resumes")
+    if failures:  # the caller reports them; no report of part of the grasps, nor an old one
+        for name in (OUTCOMES, SUMMARY):
+            (Path(out_dir) / name).unlink(missing_ok=True)
+        seconds = time.perf_counter() - started
+        return EvaluationReport(Path(out_dir), {"methods": {}}, tasks, failures, seconds)
     outcomes = merge_outcomes(plan, out_dir)
     hand = source.hand()
     protocol = {

@@ -90,4 +90,10 @@ def evaluate(
         data_cards_dir=None,
         address=address,
     )
-    return summary.results["evaluate"]
+    report = summary.results["evaluate"]
+    if report.failures:
+        listed = "; ".join(f"{k}: {v}" for k, v in sorted(report.failures.items())[:3])
+        raise RuntimeError(
+            f"{len(report.failures)} evaluation tasks failed ({listed}); rerun resumes"
+        )
+    return report

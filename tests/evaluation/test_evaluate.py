@@ -368,3 +368,26 @@ def test_files_of_one_name_with_method_columns_name_their_own_rows(release, succ
         paths.append(_write(with_method, tmp_path / method / "preds.parquet"))
     report = graspdata.evaluate(paths, release, tmp_path / "o")
     assert report.methods == ["cvae", "diffusion"]
+
+
+def test_a_failed_task_is_reported_by_the_runner_not_a_traceback(
+    release, successes, tmp_path, monkeypatch
+):
+    predictions = _write(successes.slice(0, 4).select(SUCCESS_COLUMNS), tmp_path / "p.parquet")
+    out = tmp_path / "out"
+    args = ["evaluate", str(predictions), "--objects", str(release), "--out", str(out), "-j", "1"]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    assert (out / "summary.json").is_file()
+
+    def crash(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(object_trials, "run_trial", crash)
+    (out / "shards").rename(tmp_path / "moved")  # the cached outcomes: simulate again
+    failed = CliRunner().invoke(app, args)
+    assert failed.exit_code == 1, failed.output
+    assert failed.exception is None or isinstance(failed.exception, SystemExit)
+    assert "incomplete: evaluate" in failed.output and "disk full" in failed.output
+    assert not (out / "summary.json").exists()  # no report of part of the grasps
+    with pytest.raises(RuntimeError, match="evaluation tasks failed"):  # the Python API raises
+        graspdata.evaluate(predictions, release, out, workers=1)
