@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from graspdata.executors import Executor
     from graspdata.runs.summary import PipelineSummary
 
-__all__ = ["console", "out", "fail", "configure_logging", "State"]
+__all__ = ["console", "out", "fail", "error_text", "configure_logging", "State"]
 
 WorkdirOption = typer.Option(
     Path("graspdata-work"),
@@ -30,6 +30,10 @@ ExecutorOption = typer.Option(
     "local",
     "--executor",
     help="Where per-object tasks run: local (process pool) or ray (needs the ray extra).",
+)
+PUBLISH_RELEASES_HELP = (
+    "Folder to publish into: RELEASES/<name>/<version>. Default: the config's [release] "
+    "dir (relative to the config file), else ./releases of the current folder."
 )
 AddressOption = typer.Option(
     None,
@@ -153,3 +157,11 @@ def fail(message: str, code: int = 1) -> typer.Exit:
     """Print a one-line error and return the Exit to raise."""
     console.print(styled("error:", "bold red", f" {message}"), highlight=False, soft_wrap=True)
     return typer.Exit(code)
+
+
+def error_text(error: BaseException) -> str:
+    """The message of ``error`` as written: a KeyError's own argument, not its repr
+    (``str(KeyError("no grasp 'x'"))`` adds quotes around the whole message)."""
+    if isinstance(error, KeyError) and error.args:
+        return str(error.args[0])
+    return str(error)

@@ -11,7 +11,7 @@ import typer
 from PIL import Image, ImageDraw
 from rich.table import Table
 
-from graspdata.cli.common import State, console, fail, out
+from graspdata.cli.common import State, console, error_text, fail, out
 from graspdata.console import styled
 
 if TYPE_CHECKING:  # the heavy modules are imported inside the commands
@@ -176,8 +176,10 @@ def synth(
         summary = synthesize(
             objects, out_dir, images, seed, overwrite=overwrite, show_progress=State.show_progress()
         )
-    except (SynthesisError, FileExistsError) as error:
+    except SynthesisError as error:
         raise fail(str(error), code=2) from None
+    except FileExistsError as error:  # the writer's message names its Python argument
+        raise fail(str(error).replace("overwrite=True", "--overwrite"), code=2) from None
     manifest = summary.manifest
     used = sum(o["status"] == "used" for o in manifest["objects"])
     out.print(
@@ -225,8 +227,7 @@ def show(
         positives = cornell.rectangles(number).rectangles
         negative_rects = cornell.rectangles(number, negatives=True).rectangles if negatives else ()
     except (CornellFormatError, KeyError, ValueError) as error:
-        message = error.args[0] if isinstance(error, KeyError) and error.args else error
-        raise fail(str(message), code=2) from None
+        raise fail(error_text(error), code=2) from None
     picture = draw_overlay(rgb, positives, negative_rects)
     png.parent.mkdir(parents=True, exist_ok=True)
     picture.save(png)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
@@ -12,10 +13,14 @@ from graspdata.cli.common import (
     ExecutorOption,
     WorkdirOption,
     WorkersOption,
+    error_text,
     fail,
     out,
     run_stage_command,
 )
+
+if TYPE_CHECKING:
+    from graspdata.release.replay import GraspSource
 
 
 def _parse_overrides(pairs: list[str]) -> dict[str, object]:
@@ -111,14 +116,14 @@ def simulate(
     from graspdata.sim.audit import format_audit, format_hold_audit
     from graspdata.sim.stage import format_success_by_family, success_by_family
 
+    try:
+        params = _parse_overrides(settings)
+    except ValueError as error:
+        raise fail(str(error), code=2) from None
     data = {
         "pipeline": {"name": "simulate", "stages": ["simulate"]},
         "sample": {"hand": _candidates_hand(workdir, hand)},
-        "simulate": {
-            "params": _parse_overrides(settings),
-            "penetration": penetration,
-            "audit_trials": audit,
-        },
+        "simulate": {"params": params, "penetration": penetration, "audit_trials": audit},
     }
     try:
         config = parse_config(data, origin="command line")
@@ -142,17 +147,43 @@ def simulate(
         raise fail(f"simulation failed for {len(summary.failures)} object(s): {summary.failures}")
 
 
+def _find_grasp(path: Path, grasp_id: str) -> GraspSource:
+    """The grasp ``grasp_id`` in the workdir or release ``path``; a one-line error (exit 2)
+    when the folder does not exist or does not hold the grasp."""
+    from graspdata.release import layout
+    from graspdata.release.reader import open_release
+    from graspdata.release.replay import find_grasp
+
+    is_release = (path / layout.MANIFEST).is_file()
+    if not is_release and not path.is_dir():
+        raise fail(f"{path}: no such workdir or release", code=2)
+    try:
+        return find_grasp(path, grasp_id)
+    except KeyError as error:
+        message = error_text(error)
+        if is_release and not open_release(path).includes_failures:
+            message += (
+                "; this release holds successful grasps only: failed trials are not "
+                "released, they are in the trials of the workdir it was built from "
+                f"(graspdata replay WORKDIR {grasp_id})"
+            )
+        raise fail(message, code=2) from None
+    except (FileNotFoundError, ValueError) as error:
+        raise fail(error_text(error), code=2) from None
+
+
 def replay(
     path: Path = typer.Argument(..., help="A workdir (or a release) holding the grasp."),
     grasp_id: str = typer.Argument(..., help="The grasp id, <object_id>-<index>."),
 ) -> None:
     """Re-simulate one grasp from the files alone; exit 0 only if it reproduces."""
-    from graspdata.release.replay import find_grasp, replay
+    from graspdata.release.replay import replay
 
+    found = _find_grasp(path, grasp_id)
     try:
-        report = replay(find_grasp(path, grasp_id))
+        report = replay(found)
     except (FileNotFoundError, KeyError, ValueError) as error:
-        raise fail(str(error).strip("'\""), code=2) from None
+        raise fail(error_text(error), code=2) from None
     out.print_json(json.dumps({"stored": report.stored, "replayed": report.replayed}))
     if not report.reproduced:
         raise fail(f"{grasp_id} did not reproduce")
@@ -174,13 +205,9 @@ def show_grasp(
     """Render the hand on the object at a recorded grasp (three views)."""
     from graspdata.hands import get_hand
     from graspdata.hands.spec import load_hand_spec
-    from graspdata.release.replay import find_grasp
     from graspdata.sim.render import render_grasp_png
 
-    try:
-        found = find_grasp(source, grasp_id)
-    except (FileNotFoundError, KeyError, ValueError) as error:
-        raise fail(str(error).strip("'\""), code=2) from None
+    found = _find_grasp(source, grasp_id)
     record = found.record
     prefix = "pregrasp_" if pregrasp or record["wrist_translation"] is None else ""
     hand = load_hand_spec(found.hand_dir) if found.hand_dir else get_hand(record["hand_name"])

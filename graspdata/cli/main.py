@@ -67,6 +67,20 @@ def _main(
     configure_logging(-1 if quiet else (1 if verbose else 0))
 
 
+def _shipped_hint(pipeline: Path | None) -> str:
+    """For a missing ``pipelines/quickstart.toml`` (a checkout's path, used outside one):
+    the shipped config's name, else nothing."""
+    from graspdata.resources import pipeline_path
+
+    if pipeline is None or pipeline.exists() or pipeline.suffix not in ("", ".toml"):
+        return ""
+    try:
+        pipeline_path(pipeline.stem)
+    except FileNotFoundError:
+        return ""
+    return f" (the shipped config of that name is 'graspdata run {pipeline.stem}')"
+
+
 @app.command()
 def run(
     pipeline: Path | None = typer.Argument(
@@ -112,7 +126,7 @@ def run(
             path = pipeline
         config = load_config(path)
     except (ConfigError, FileNotFoundError) as error:
-        raise fail(str(error), code=2) from None
+        raise fail(str(error) + _shipped_hint(pipeline), code=2) from None
     try:
         summary = run_command(
             config,

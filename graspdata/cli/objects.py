@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import typer
-from rich.table import Table
+from rich.table import Column, Table
 
 from graspdata.cli.common import (
     AddressOption,
@@ -118,15 +118,22 @@ def list_objects(
     as_json: bool = typer.Option(False, "--json", help="Print JSON lines instead of a table."),
 ) -> None:
     """List the objects of a workdir's object table."""
-    from graspdata.objects.table import read_records
+    from graspdata.objects.table import read_records, table_path
 
+    if not workdir.is_dir():
+        raise fail(f"{workdir}: no such workdir", code=2)
+    if not table_path(workdir).is_file():
+        raise fail(f"{table_path(workdir)}: no object table (build objects first)", code=2)
     records = [r for r in read_records(workdir) if status is None or r["status"] == status]
     if as_json:
         for record in records:
             typer.echo(json.dumps(record))
         return
+    # the id is what a user copies into the next command: never cut or wrapped
+    id_width = max((len(r["object_id"]) for r in records), default=len("object_id"))
     table = Table(
-        "object_id", "family", "source", "status", "extents_m", "mass_kg", "hulls", "note"
+        Column("object_id", no_wrap=True, min_width=id_width),
+        *("family", "source", "status", "extents_m", "mass_kg", "hulls", "note"),
     )
     for r in records:
         table.add_row(

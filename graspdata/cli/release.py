@@ -14,7 +14,13 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from graspdata.cli.common import WorkdirOption, fail, out, run_stage_command
+from graspdata.cli.common import (
+    PUBLISH_RELEASES_HELP,
+    WorkdirOption,
+    fail,
+    out,
+    run_stage_command,
+)
 
 if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
@@ -41,9 +47,14 @@ def _config(
         data = loaded.resolved()
         for section, values in overrides.items():
             data[section].update({k: v for k, v in values.items() if v is not None})
-        return parse_config(data, origin="command line")
+        parsed = parse_config(data, origin="command line")
     except (ConfigError, PlanError, FileNotFoundError) as error:
         raise fail(str(error), code=2) from None
+    if loaded.release is None or loaded.release.dir is None or parsed.release is None:
+        return parsed
+    # [release] dir is left out of the resolved data (no part of the content): keep it
+    release = parsed.release.model_copy(update={"dir": loaded.release.dir})
+    return parsed.model_copy(update={"release": release})
 
 
 def _ratios(text: str | None) -> dict[str, float] | None:
@@ -113,7 +124,7 @@ def release_command(
         metavar="NEW_VERSION",
         help="Publish under NEW_VERSION when the configured version exists (must be new).",
     ),
-    releases: Path = typer.Option(Path("releases"), "--releases", help="RELEASES folder."),
+    releases: Path | None = typer.Option(None, "--releases", help=PUBLISH_RELEASES_HELP),
     data_cards: Path = typer.Option(
         Path("data_cards"), "--data-cards", help="Folder for the data card copy <name>.md."
     ),
@@ -172,10 +183,11 @@ def diff_command(
 ) -> None:
     """Report what changed between two releases; exit 1 when they differ."""
     from graspdata.release.diff import diff_releases
+    from graspdata.release.reader import ReleaseFormatError
 
     try:
         result = diff_releases(a, b)
-    except FileNotFoundError as error:
+    except (FileNotFoundError, ReleaseFormatError) as error:
         raise fail(str(error), code=2) from None
     if as_json:
         typer.echo(json.dumps(result.to_json(), indent=2))

@@ -9,10 +9,12 @@ from typing import TYPE_CHECKING
 import typer
 
 from graspdata.cli.common import (
+    PUBLISH_RELEASES_HELP,
     AddressOption,
     ExecutorOption,
     WorkdirOption,
     WorkersOption,
+    error_text,
     fail,
     out,
     run_stage_command,
@@ -26,7 +28,10 @@ app = typer.Typer(
     help="Visual-tactile grasp trials (seed 002): simulate and publish, show a trial, export.",
     no_args_is_help=True,
 )
-ReleasesOption = typer.Option(Path("releases"), "--releases", help="RELEASES folder.")
+ReleasesOption = typer.Option(
+    Path("releases"), "--releases", help="RELEASES folder to search for the trial."
+)
+PublishReleasesOption = typer.Option(None, "--releases", help=PUBLISH_RELEASES_HELP)
 
 
 def _config(workdir: Path, config: Path | None) -> PipelineConfig:
@@ -57,7 +62,7 @@ def run_command(
         None, "--config", "-c", help="Pipeline config (TOML or shipped name)."
     ),
     workers: int | None = WorkersOption,
-    releases: Path = ReleasesOption,
+    releases: Path | None = PublishReleasesOption,
     data_cards: Path = typer.Option(Path("data_cards"), "--data-cards", help="Card copies."),
     no_publish: bool = typer.Option(False, "--no-publish", help="Simulate only, no release."),
     executor_kind: str = ExecutorOption,
@@ -120,7 +125,7 @@ def show_command(
         folder, _ = find_trial(candidates, trial_id)
         written = render_trial_png(folder, trial_id, png)
     except (KeyError, TactileReleaseError) as error:
-        raise fail(str(error).strip("'\""), code=2) from None
+        raise fail(error_text(error), code=2) from None
     out.print(f"wrote {written} ({folder})", soft_wrap=True, highlight=False)
 
 
