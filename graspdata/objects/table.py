@@ -10,6 +10,7 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path
 from graspdata.schemas import arrow_schema
+from graspdata.stage import StageInputError
 from graspdata.workdir import objects_dir
 
 TABLE_NAME = "objects.parquet"
@@ -32,6 +33,16 @@ def write_table(workdir: Path, records: list[dict[str, Any]]) -> Path:
     with atomic_path(target) as tmp:
         pq.write_table(records_to_table(records), tmp, compression="zstd")
     return target
+
+
+def require_object_table(workdir: Path, stage: str) -> None:
+    """Refuse to run ``stage`` on a workdir without an object table: it would do nothing
+    and call that done (a config that leaves the objects stage out of a fresh workdir)."""
+    if not table_path(workdir).is_file():
+        raise StageInputError(
+            f"{workdir}: no object table ({table_path(workdir)}); run the objects stage "
+            f"before {stage}"
+        )
 
 
 def read_records(workdir: Path) -> list[dict[str, Any]]:

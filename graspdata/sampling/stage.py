@@ -25,7 +25,7 @@ from graspdata.hands import HandSpec, get_hand, get_hand_of_run, require_hand
 from graspdata.hands.collision import PregraspCollisionChecker
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.processing import CLOUD_NAME
-from graspdata.objects.table import read_records
+from graspdata.objects.table import read_records, require_object_table
 from graspdata.sampling.sampler import CollisionTest, GraspCandidate, sample_candidates
 from graspdata.schemas import arrow_schema
 from graspdata.stage import (
@@ -191,6 +191,7 @@ def build_candidates(
 
 def _run(ctx: StageContext) -> SampleStageSummary:
     assert ctx.config.sample is not None
+    require_object_table(ctx.workdir, "sample")
     result = build_candidates(
         ctx.workdir,
         ctx.config.sample,

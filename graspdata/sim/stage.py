@@ -27,7 +27,7 @@ from graspdata.atomic import sha256_json, write_json_atomic
 from graspdata.executors import Executor
 from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
 from graspdata.objects.mjcf import load_object_spec
-from graspdata.objects.table import read_records
+from graspdata.objects.table import read_records, require_object_table
 from graspdata.sim.chunks import (
     chunk_key,
     chunks_dir,
@@ -39,6 +39,7 @@ from graspdata.sim.object_trials import SimulateJob, settled_grasp_input, trial_
 from graspdata.stage import (
     Stage,
     StageContext,
+    StageInputError,
     StageLine,
     StageStatus,
     StatusContext,
@@ -336,9 +337,21 @@ def _hold_audit(
     return HoldAudit.combine(audits).to_dict() if audits else {"n_grasps": 0}
 
 
+def _require_candidates(workdir: Path) -> None:
+    """Refuse to simulate a workdir whose usable objects have no candidates at all."""
+    require_object_table(workdir, "simulate")
+    usable = [r["object_id"] for r in read_records(workdir) if r["status"] != "rejected"]
+    if usable and not any((candidates_dir(workdir) / f"{o}.parquet").is_file() for o in usable):
+        raise StageInputError(
+            f"{candidates_dir(workdir)}: no candidates for any of the {len(usable)} usable "
+            "objects; run the sample stage before simulate"
+        )
+
+
 def _run(ctx: StageContext) -> SimulateStageSummary:
     config = ctx.config
     assert config.simulate is not None
+    _require_candidates(ctx.workdir)
     hand = config.sample.hand if config.sample is not None else DEFAULT_HAND
     result = build_trials(
         ctx.workdir,

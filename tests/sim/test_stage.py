@@ -264,3 +264,24 @@ def test_show_grasp_draws_a_picture(workdir, tmp_path):
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "settled grasp" in result.output and Image.open(png).size == (960, 320)
+
+
+def test_a_stage_whose_input_is_missing_is_refused_not_done(workdir, tmp_path):
+    """A config that leaves sample out of a fresh workdir: simulate did nothing, said done."""
+    from typer.testing import CliRunner
+
+    from graspdata.cli.main import app
+
+    runner = CliRunner()
+    empty = tmp_path / "empty"
+    empty.mkdir()  # a workdir, but the objects stage never ran in it
+    for command in ("sample", "simulate"):
+        result = runner.invoke(app, ["--quiet", command, "-w", str(empty), "-j", "1"])
+        assert result.exit_code == 2, result.output
+        assert f"run the objects stage before {command}" in result.output
+    work = tmp_path / "work"
+    shutil.copytree(workdir, work)
+    shutil.rmtree(work / "candidates")
+    result = runner.invoke(app, ["--quiet", "simulate", "-w", str(work), "-j", "1"])
+    assert result.exit_code == 2, result.output
+    assert "no candidates for any of the 1 usable objects" in result.output
