@@ -12,7 +12,7 @@ was published.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,33 +26,80 @@ from graspdata.workdir import RESOLVED_CONFIG
 __all__ = ["LastRun", "StageStatus", "last_run", "status_json", "workdir_status"]
 
 
+# The stages that publish: the releases folder status looks in is the one the newest run
+# of one of them used (a later `graspdata sample` logs the default ./releases).
+PUBLISHING_STAGES = frozenset({"release", "cornell", "tactile"})
+
+
+@dataclass
+class _Log:
+    """One run log, read: what it ran, ended, failed and published."""
+
+    listed: set[str]
+    started: set[str]
+    ended: set[str]
+    failed: dict[str, dict[str, str]]
+    release: Path | None
+    releases_dir: Path | None
+    is_ended: bool
+
+
+def _read_log(path: Path) -> _Log:
+    log = _Log(set(), set(), set(), {}, None, None, False)
+    for event in read_events(path):
+        kind = event["event"]
+        if kind == "run_start":
+            log.listed.update(event.get("stages") or ())
+            if event.get("releases_dir"):
+                log.releases_dir = Path(event["releases_dir"])
+        elif kind == "stage_start":
+            log.started.add(event["stage"])
+        elif kind == "task" and not event.get("ok", True):
+            log.failed.setdefault(event["stage"], {})[event.get("object_id", "?")] = event.get(
+                "error", ""
+            )
+        elif kind == "stage_end":
+            log.ended.add(event["stage"])
+            if event.get("release_path"):
+                log.release = Path(event["release_path"])
+        elif kind == "run_end":
+            log.is_ended = True
+    return log
+
+
 def last_run(workdir: Path) -> LastRun:
-    """Read the newest ``logs/run-<n>.jsonl`` (an empty record when there is none)."""
+    """The newest ``logs/run-<n>.jsonl`` (an empty record when there is none), completed
+    by older logs where a later single-stage command did not run a stage again: each
+    stage's failures are those of the newest log that started it, and the releases are
+    where the newest run of a publishing stage put them."""
     logs = run_logs(workdir)
     if not logs:
         return LastRun(None, False, frozenset(), {}, None)
-    events = read_events(logs[-1])
-    failed: dict[str, dict[str, str]] = {}
-    ended: set[str] = set()
-    started: set[str] = set()
-    release: Path | None = None
-    releases_dir: Path | None = None
-    for event in events:
-        if event["event"] == "run_start" and event.get("releases_dir"):
-            releases_dir = Path(event["releases_dir"])
-        if event["event"] == "stage_start":
-            started.add(event["stage"])
-        if event["event"] == "task" and not event.get("ok", True):
-            failed.setdefault(event["stage"], {})[event.get("object_id", "?")] = event.get(
-                "error", ""
-            )
-        elif event["event"] == "stage_end":
-            ended.add(event["stage"])
-            if event.get("release_path"):
-                release = Path(event["release_path"])
-    is_ended = any(e["event"] == "run_end" for e in events)
+    newest = _read_log(logs[-1])
+    failed = dict(newest.failed)
+    seen = set(newest.started)
+    release, releases_dir = newest.release, None
+    if newest.listed & PUBLISHING_STAGES or not newest.listed:
+        releases_dir = newest.releases_dir
+    for path in reversed(logs[:-1]):
+        if releases_dir is not None and not (set(STAGE_READS) - seen):
+            break
+        older = _read_log(path)
+        for stage in older.started - seen:
+            if stage in older.failed:
+                failed[stage] = older.failed[stage]
+        seen |= older.started
+        if releases_dir is None and older.listed & PUBLISHING_STAGES:
+            releases_dir = older.releases_dir
+        release = release or older.release
     return LastRun(
-        logs[-1], is_ended, frozenset(ended), failed, release, frozenset(started), releases_dir
+        logs[-1],
+        newest.is_ended,
+        frozenset(newest.ended),
+        failed,
+        release,
+        frozenset(newest.started),
+        releases_dir,
     )
 
 

@@ -108,3 +108,29 @@ def test_bad_executor_options_are_one_line_usage_errors(tmp_path):
     stray = runner.invoke(app, ["run", "quickstart", "-w", str(tmp_path), "--address", "auto"])
     assert stray.exit_code == 2 and "--address applies to --executor ray only" in stray.output
     assert not (tmp_path / "logs").exists()  # refused before any work
+
+
+def test_status_reads_releases_and_failures_past_a_later_single_stage_command(
+    finished_run, tmp_path
+):
+    """A cache-hit `graspdata sample` logs the default ./releases; the release is where the
+    run published it, and an older log's failures of a stage not run again still count."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    assert {s.stage: s.state for s in workdir_status(copy)}["release"] == "done"
+    logs = run_logs(copy)
+    events = read_events(logs[-1])
+    (lost,) = sorted(trials_dir(copy).glob("*.parquet"))[:1]
+    failure = {"event": "task", "stage": "simulate", "ok": False, "object_id": lost.stem}
+    logs[-1].write_text("".join(json.dumps(e) + "\n" for e in [events[0], failure, *events[1:]]))
+    candidates = json.loads((copy / "pipeline.resolved.json").read_text())["sample"]
+    args = ["--quiet", "sample", "-w", str(copy), "-j", "1"]
+    args += ["-n", str(candidates["candidates_per_object"])]  # the run's: all cache hits
+    sample = CliRunner().invoke(app, args)
+    assert sample.exit_code == 0, sample.output
+    assert len(run_logs(copy)) == len(logs) + 1
+    states = {s.stage: s for s in workdir_status(copy)}
+    assert states["release"].state == "done", states["release"]
+    lost.unlink()  # as if its simulation had failed in the run
+    states = {s.stage: s for s in workdir_status(copy)}
+    assert states["simulate"].failed == 1, states["simulate"]
