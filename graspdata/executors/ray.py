@@ -45,6 +45,28 @@ def _call(fn: Callable[[T], R], item: T) -> R:
     return fn(item)
 
 
+def init_keeping_signal_handlers(ray: Any, **options: Any) -> None:
+    """``ray.init`` without losing the run's SIGTERM and SIGINT handlers.
+
+    Ray installs its own (a ``sys.exit`` with a stack dump), which took the place of the
+    runner's: a SIGTERM then left no ``interrupted`` event, no one-line message and the
+    wrong exit status. Ray's shutdown still happens when the executor closes.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        ray.init(**options)
+        return
+    kept = {number: signal.getsignal(number) for number in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        ray.init(**options)
+    finally:
+        for number, handler in kept.items():
+            if handler is not None:
+                signal.signal(number, handler)
+
+
 class RayExecutor(Executor):
     """One Ray task per item, with Ray's retries for tasks whose worker died."""
 
@@ -73,9 +95,11 @@ class RayExecutor(Executor):
         if ray.is_initialized():
             return
         if self._address is not None:
-            ray.init(address=self._address)
+            init_keeping_signal_handlers(ray, address=self._address)
         else:
-            ray.init(num_cpus=self._requested_workers, include_dashboard=False)
+            init_keeping_signal_handlers(
+                ray, num_cpus=self._requested_workers, include_dashboard=False
+            )
         self._owns_connection = True
 
     @property

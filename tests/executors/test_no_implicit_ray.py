@@ -28,3 +28,27 @@ def test_local_runs_never_import_ray_and_the_ray_executor_connects_lazily():
         [sys.executable, "-c", PROBE.format(have_ray=have_ray)], capture_output=True, text=True
     )
     assert result.returncode == 0 and result.stdout.strip() == "ok", result.stderr
+
+
+def test_starting_ray_keeps_the_runs_signal_handlers():
+    """ray.init installs its own SIGTERM handler; the runner's must stay in place."""
+    import signal
+
+    from graspdata.executors.ray import init_keeping_signal_handlers
+
+    class FakeRay:
+        def init(self, **options):
+            self.options = options
+            signal.signal(signal.SIGTERM, lambda *a: None)  # as Ray's worker setup does
+
+    def ours(*args):
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGTERM, ours)
+    try:
+        fake = FakeRay()
+        init_keeping_signal_handlers(fake, num_cpus=2)
+        assert fake.options == {"num_cpus": 2}
+        assert signal.getsignal(signal.SIGTERM) is ours
+    finally:
+        signal.signal(signal.SIGTERM, before)
