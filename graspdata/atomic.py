@@ -14,6 +14,7 @@ import hashlib
 import json
 import logging
 import os
+import re
 import shutil
 import socket
 import tempfile
@@ -139,6 +140,31 @@ def atomic_dir(target: Path) -> Iterator[Path]:
         raise
     finally:
         _IN_PROGRESS.discard(tmp)
+
+
+# ``atomic_path`` / ``atomic_dir`` / ``replace_dir`` names: .<target>.<8 random>.tmp|.old
+_TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.(tmp|old)$")
+
+
+def remove_stale_temporaries(root: Path) -> list[Path]:
+    """Remove what this module's writers left below ``root`` when their process was killed.
+
+    Call it only while nothing else writes there (a run that holds the workdir lock,
+    before its first task): a ``SIGKILL`` or a power loss leaves the temporary file or
+    folder of a write in progress, which nothing would read or remove again.
+    """
+    removed = []
+    for folder, subfolders, files in os.walk(root):
+        for name in [*subfolders, *files]:
+            if _TEMPORARY.match(name):
+                path = Path(folder) / name
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    path.unlink(missing_ok=True)
+                removed.append(path)
+        subfolders[:] = [d for d in subfolders if not _TEMPORARY.match(d)]
+    return removed
 
 
 def replace_dir(source: Path, target: Path) -> None:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from graspdata import __version__
-from graspdata.atomic import sha256_json, write_json_atomic
+from graspdata.atomic import remove_stale_temporaries, sha256_json, write_json_atomic
 from graspdata.config import PipelineConfig
 from graspdata.console import console, styled
 from graspdata.executors import describe_exception, make_executor
@@ -86,6 +86,11 @@ def run_pipeline(
             preflight(config)
     summary = PipelineSummary()
     with workdir_lock(workdir), RunLog.create(workdir) as runlog:
+        leftovers = remove_stale_temporaries(workdir)  # of a killed run: no one writes now
+        if leftovers:
+            log.info(
+                "removed %d temporary file(s) a killed run left in %s", len(leftovers), workdir
+            )
         if stages is None:
             write_json_atomic(workdir / RESOLVED_CONFIG, config.resolved())
         runlog.event(
