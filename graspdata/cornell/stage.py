@@ -26,7 +26,7 @@ from graspdata.cornell.benchmarks import (
 from graspdata.cornell.reader import open_cornell
 from graspdata.cornell.release import SOURCE_LABEL, build_cornell_release
 from graspdata.cornell.synth import SynthesisSummary, synthesize
-from graspdata.release.layout import release_dir
+from graspdata.release.layout import release_dir, unpublished_detail
 from graspdata.release.publish import PublishedRelease, publication_state, publish_release
 from graspdata.stage import Stage, StageContext, StageLine, StageStatus, StatusContext
 
@@ -192,7 +192,13 @@ def _status(ctx: StatusContext) -> StageStatus:
     built = [b for b in config.cornell.benchmarks if (cornell_benchmarks_dir(workdir) / b).is_dir()]
     missing = len(config.cornell.benchmarks) - len(built)
     detail = f"{manifest['images_written']} images; benchmarks {len(built)}/{len(built) + missing}"
-    return StageStatus("cornell", "partial" if missing else "done", 1, missing, detail=detail)
+    if missing:
+        return StageStatus("cornell", "partial", 1, missing, detail=detail)
+    name = config.cornell.name or f"{config.pipeline.name}-cornell"
+    unpublished = unpublished_detail(ctx.releases_dir, name, config.cornell.version)
+    if unpublished:  # built, but the release was refused or the run stopped before it
+        return StageStatus("cornell", "pending", pending=1, detail=f"{detail}; {unpublished}")
+    return StageStatus("cornell", "done", 1, detail=detail)
 
 
 STAGE = Stage("cornell", _run, _line, _status)

@@ -56,6 +56,13 @@ def grasp_part_name(index: int) -> str:
     return f"{GRASPS_DIR}/part-{index:05d}.parquet"
 
 
+def unpublished_detail(releases_dir: Path, name: str, version: str) -> str | None:
+    """For ``graspdata status``: why a stage whose work is done is not, or None when its
+    release ``RELEASES/<name>/<version>`` is published."""
+    target = release_dir(releases_dir, name, version)
+    return None if (target / MANIFEST).is_file() else f"{target} not published"
+
+
 def release_dir(releases_dir: Path, name: str, version: str) -> Path:
     """``RELEASES/<name>/<version>``."""
     return Path(releases_dir) / name / version

@@ -14,6 +14,7 @@ from pathlib import Path
 from graspdata.config import PipelineConfig, TactileStageConfig
 from graspdata.executors import Executor
 from graspdata.hands import get_hand, require_hand
+from graspdata.release.layout import unpublished_detail
 from graspdata.release.publish import publication_state
 from graspdata.stage import (
     Stage,
@@ -194,6 +195,12 @@ def _status(ctx: StatusContext) -> StageStatus:
             pending += 1
     state = combine_counts(done, pending, stale, failed)
     detail = f"jobs {done}/{len(jobs)}"
+    if state == "done":
+        section = tactile_settings(ctx.config)
+        name = section.name or f"{ctx.config.pipeline.name}-tactile"
+        unpublished = unpublished_detail(ctx.releases_dir, name, section.version)
+        if unpublished:  # simulated, but the release was refused or never made
+            return StageStatus("tactile", "pending", done, 1, detail=f"{detail}; {unpublished}")
     return StageStatus("tactile", state, done, pending, stale, failed, detail)
 
 

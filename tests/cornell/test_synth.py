@@ -289,3 +289,13 @@ def test_errors_name_the_problem(tmp_path):
     }
     with pytest.raises(ConfigError, match="cornell: width10 needs at least 10 images, got 6"):
         parse_config(data, origin="c.toml")
+
+
+def test_status_is_done_only_when_the_benchmarks_are_published(workdir, tmp_path):
+    from graspdata.runs.status import workdir_status
+
+    published = {s.stage: s for s in workdir_status(workdir, workdir / "releases")}
+    assert published["cornell"].state == "done", published["cornell"]
+    elsewhere = {s.stage: s for s in workdir_status(workdir, tmp_path / "none")}
+    assert elsewhere["cornell"].state == "pending"
+    assert elsewhere["cornell"].detail.endswith("not published")
