@@ -213,7 +213,12 @@ class ReleaseIdentity(_Model):
     ]
     software: Software
     pipeline_config: Annotated[
-        dict[str, Any], Field(description="The resolved pipeline config with effective settings.")
+        dict[str, Any],
+        Field(
+            description="The resolved pipeline config with effective settings, as far as this "
+            "release depends on it: the pipeline identity and the sections of the stages it is "
+            "made from (PipelineConfig.resolved_for)."
+        ),
     ]
     pipeline_config_sha256: Annotated[
         Sha256, Field(description="sha256 of the canonical JSON of pipeline_config.")
