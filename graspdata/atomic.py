@@ -18,7 +18,7 @@ import re
 import shutil
 import socket
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -142,28 +142,43 @@ def atomic_dir(target: Path) -> Iterator[Path]:
         _IN_PROGRESS.discard(tmp)
 
 
-# ``atomic_path`` / ``atomic_dir`` / ``replace_dir`` names: .<target>.<8 random>.tmp|.old
-_TEMPORARY = re.compile(r"^\..+\.[a-z0-9_]{8}\.(tmp|old)$")
+# ``atomic_path`` / ``atomic_dir`` names (.<target>.<8 random>.tmp) and ``replace_dir``'s
+# trash folders (.<target>.<8 random>.old); a staging folder's name has its owner's
+# host-pid and is ``remove_stale_staging``'s to judge.
+_TEMPORARY = re.compile(r"^\.[^.].*\.[a-z0-9_]{8}\.tmp$")
+_TRASH = re.compile(r"^\.[^.].*\.[a-z0-9_]{8}\.old$")
+_STAGING = re.compile(r"^\..+\.[^.]+-\d+\.[a-z0-9_]{8}\.tmp$")
 
 
-def remove_stale_temporaries(root: Path) -> list[Path]:
-    """Remove what this module's writers left below ``root`` when their process was killed.
+def remove_stale_temporaries(folders: Iterable[Path], keep_below: str) -> list[Path]:
+    """Remove what this module's writers left in ``folders`` when their process was killed.
 
-    Call it only while nothing else writes there (a run that holds the workdir lock,
-    before its first task): a ``SIGKILL`` or a power loss leaves the temporary file or
-    folder of a write in progress, which nothing would read or remove again.
+    Call it only while nothing else writes there: a run that holds its workdir's lock,
+    before its first task, over that workdir's own stage folders. A ``SIGKILL`` or a
+    power loss leaves a write in progress, which nothing would read or remove again.
+    A subfolder holding a ``keep_below`` file (another workdir's lock, as an evaluation's
+    output folder inside the workdir) is another run's and is left alone, as are staging
+    folders (their owner may be alive) and anything not named as these writers name.
     """
     removed = []
-    for folder, subfolders, files in os.walk(root):
-        for name in [*subfolders, *files]:
-            if _TEMPORARY.match(name):
-                path = Path(folder) / name
-                if path.is_dir() and not path.is_symlink():
+    for root in folders:
+        for folder, subfolders, files in os.walk(root):
+            here = Path(folder)
+            for name in files:
+                if _TEMPORARY.match(name) and not _STAGING.match(name):
+                    (here / name).unlink(missing_ok=True)
+                    removed.append(here / name)
+            kept = []
+            for name in subfolders:
+                path = here / name
+                if path.is_symlink() or (path / keep_below).exists():
+                    continue
+                if (_TEMPORARY.match(name) and not _STAGING.match(name)) or _TRASH.match(name):
                     shutil.rmtree(path, ignore_errors=True)
+                    removed.append(path)
                 else:
-                    path.unlink(missing_ok=True)
-                removed.append(path)
-        subfolders[:] = [d for d in subfolders if not _TEMPORARY.match(d)]
+                    kept.append(name)
+            subfolders[:] = kept
     return removed
 
 

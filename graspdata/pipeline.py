@@ -25,13 +25,13 @@ from graspdata.config import PipelineConfig
 from graspdata.console import console, styled
 from graspdata.executors import describe_exception, make_executor
 from graspdata.release.layout import DEFAULT_DATA_CARDS_DIR, DEFAULT_RELEASES_DIR
-from graspdata.runs.lock import workdir_lock
+from graspdata.runs.lock import LOCK_NAME, workdir_lock
 from graspdata.runs.log import ObservedExecutor, RunLog
 from graspdata.runs.signals import signal_of
 from graspdata.runs.summary import PipelineSummary, stage_line
 from graspdata.stage import StageContext, StageInputError, get_stage
 from graspdata.stages import STAGE_READS
-from graspdata.workdir import RESOLVED_CONFIG
+from graspdata.workdir import RESOLVED_CONFIG, stage_folders
 
 __all__ = ["PipelineSummary", "releases_folder", "run_pipeline"]
 
@@ -86,7 +86,7 @@ def run_pipeline(
             preflight(config)
     summary = PipelineSummary()
     with workdir_lock(workdir), RunLog.create(workdir) as runlog:
-        leftovers = remove_stale_temporaries(workdir)  # of a killed run: no one writes now
+        leftovers = remove_stale_temporaries(stage_folders(workdir), LOCK_NAME)  # a killed run's
         if leftovers:
             log.info(
                 "removed %d temporary file(s) a killed run left in %s", len(leftovers), workdir

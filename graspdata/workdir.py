@@ -20,6 +20,16 @@ CANDIDATES_DIR = "candidates"
 TRIALS_DIR = "trials"
 DATASET_DIR = "dataset"
 TACTILE_DIR = "tactile"
+CORNELL_DIR = "cornell"
+# The folders the stages write below a workdir (what a run may clean of a killed run's
+# temporaries; an evaluation's output folder inside a workdir is not one of them).
+STAGE_FOLDERS = (OBJECTS_DIR, CANDIDATES_DIR, TRIALS_DIR, DATASET_DIR, TACTILE_DIR, CORNELL_DIR)
+
+
+def stage_folders(workdir: Path) -> list[Path]:
+    """The stage folders of ``workdir`` that exist."""
+    return [Path(workdir) / name for name in STAGE_FOLDERS if (Path(workdir) / name).is_dir()]
+
 
 CACHE_KEY_METADATA = b"graspdata.cache_key"
 HAND_METADATA = b"graspdata.hand"  # the hand a candidates file was sampled for
