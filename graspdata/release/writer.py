@@ -133,16 +133,31 @@ def _copy_object_assets(root: Path, plan: ReleasePlan) -> list[tuple[np.ndarray,
     return clouds
 
 
-def _label_audit(workdir: Path) -> dict[str, Any]:
-    """The label audits of the trials, when they were run (``audit.json``).
+def _label_audit(plan: ReleasePlan) -> dict[str, Any]:
+    """The label audits of the trials, when the config asked for them (``audit.json``).
 
     The half-timestep figures, and under ``hold`` the hold test's counts (the dropped
-    grasp ids stay in the workdir's ``audit.json``).
+    grasp ids stay in the workdir's ``audit.json``). With a ``[simulate]`` section the
+    audit is published only when it audited these trials with its ``audit_trials`` and
+    seed (one left by another run, or a config without an audit, publishes none);
+    without one (a release-only config) the workdir's audit is taken as it is.
     """
-    path = trials_dir(workdir) / LABEL_AUDIT_NAME
-    if not path.is_file():
-        return {}
-    audit = json.loads(path.read_text())
+    from graspdata.sim.stage import audit_key, current_audit
+
+    simulate = plan.config.simulate
+    if simulate is not None:
+        if not simulate.audit_trials:
+            return {}
+        n_trials, seed = simulate.audit_trials, plan.config.pipeline.seed
+        key = audit_key(plan.workdir, plan.params_sha256, plan.hand.name, n_trials, seed)
+        audit = current_audit(plan.workdir, key)
+        if audit is None:
+            return {}
+    else:
+        path = trials_dir(plan.workdir) / LABEL_AUDIT_NAME
+        if not path.is_file():
+            return {}
+        audit = json.loads(path.read_text())
     keys = ("n_trials", "n_success_agree", "n_label_agree", "agreement_fraction")
     keys += ("success_agreement_fraction", "nominal_timestep_s", "audit_timestep_s", "seed")
     summary = {k: audit[k] for k in keys if k in audit}
@@ -177,7 +192,7 @@ def _manifest_core(
             "mujoco_versions": sorted(stats.mujoco_versions),
             "params_sha256": plan.params_sha256,
             "trial_params": layout.TRIAL_PARAMS,
-            **_label_audit(plan.workdir),
+            **_label_audit(plan),
         },
         "hand": {
             "name": hand.name,

@@ -277,23 +277,27 @@ def run_label_audit(
 
 
 AUDIT_KEY = "cache_key"  # in audit.json: the trials and settings it audited
+AUDIT_VERSION = 1  # raised when graspdata.sim.audit changes what an audit measures
 
 
-def audit_key(
-    workdir: Path,
-    object_ids: Collection[str],
-    params: SimParams,
-    hand: str,
-    n_trials: int,
-    seed: int,
-) -> str:
+def audited_object_ids(workdir: Path) -> list[str]:
+    """The objects an audit samples from: the object table's usable ones with trials."""
+    return [
+        r["object_id"]
+        for r in read_records(workdir)
+        if r["status"] != "rejected" and trial_path(workdir, r["object_id"]).is_file()
+    ]
+
+
+def audit_key(workdir: Path, params_sha256: str, hand: str, n_trials: int, seed: int) -> str:
     """What an audit's figures depend on: every audited object's trial file (by its cache
-    key), the trial parameters, the hand, the sample size and the seed."""
-    trial_keys = {oid: read_cache_key(trial_path(workdir, oid)) for oid in sorted(object_ids)}
+    key), the trial parameters, the hand, the sample size, the seed and the audit code."""
+    trial_keys = {o: read_cache_key(trial_path(workdir, o)) for o in audited_object_ids(workdir)}
     return sha256_json(
         {
+            "audit_version": AUDIT_VERSION,
             "trials": trial_keys,
-            "params_sha256": params.params_hash(),
+            "params_sha256": params_sha256,
             "hand": hand,
             "n_trials": n_trials,
             "seed": seed,
@@ -301,10 +305,11 @@ def audit_key(
     )
 
 
-def _cached_audit(path: Path, key: str) -> dict[str, Any] | None:
-    """The audit in ``path`` when it audited what ``key`` names, else None."""
+def current_audit(workdir: Path, key: str) -> dict[str, Any] | None:
+    """``WORKDIR/trials/audit.json`` when it audited what ``key`` names, else None: a
+    release publishes an audit only of the trials and settings it is made from."""
     try:
-        audit = json.loads(path.read_text())
+        audit = json.loads((trials_dir(workdir) / AUDIT_FILE).read_text())
     except (OSError, ValueError):
         return None
     if not isinstance(audit, dict) or audit.pop(AUDIT_KEY, None) != key:
@@ -377,36 +382,25 @@ def _run(ctx: StageContext) -> SimulateStageSummary:
             success_by_family(ctx.workdir, {o.object_id for o in result.outcomes})
         ),
     )
-    object_ids = {o.object_id for o in result.outcomes}
-    audit_path = trials_dir(ctx.workdir) / AUDIT_FILE
     if config.simulate.audit_trials:
         from graspdata.sim.audit import format_audit, format_hold_audit
 
         params = config.simulate.sim_params()
-        key = audit_key(
-            ctx.workdir,
-            object_ids,
-            params,
-            hand,
-            config.simulate.audit_trials,
-            config.pipeline.seed,
-        )
-        result.audit = _cached_audit(audit_path, key)
+        n_trials, seed = config.simulate.audit_trials, config.pipeline.seed
+        key = audit_key(ctx.workdir, params.params_hash(), hand, n_trials, seed)
+        result.audit = current_audit(ctx.workdir, key)
         if result.audit is None:
             result.audit = run_label_audit(
                 ctx.workdir,
                 params,
                 hand,
-                config.simulate.audit_trials,
-                config.pipeline.seed,
-                object_ids=object_ids,
+                n_trials,
+                seed,
+                object_ids=audited_object_ids(ctx.workdir),
                 cache_key=key,
             )
         log.info("simulate: %s", format_audit(result.audit))
         log.info("simulate: %s", format_hold_audit(result.audit["hold"]))
-    elif audit_path.is_file():
-        # an audit of other trials (an earlier run's): a release must not publish it
-        audit_path.unlink()
     for object_id, error in result.failures.items():
         log.warning("simulate failed for %s: %s", object_id, error)
     return result

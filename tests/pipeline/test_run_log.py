@@ -134,3 +134,38 @@ def test_status_reads_releases_and_failures_past_a_later_single_stage_command(
     lost.unlink()  # as if its simulation had failed in the run
     states = {s.stage: s for s in workdir_status(copy)}
     assert states["simulate"].failed == 1, states["simulate"]
+
+
+def test_an_audited_release_is_republished_identical_after_a_plain_simulate(tiny_meshes, tmp_path):
+    """The audit is published when the config asks for it and it audited these trials; a
+    later cache-hit `graspdata simulate` (no --audit) must not change what is published,
+    and a config without an audit publishes none."""
+    from graspdata.config import parse_config
+    from graspdata.pipeline import run_pipeline
+    from tests.pipeline.tiny import tiny_config
+
+    data = tiny_config(tiny_meshes)
+    data["simulate"]["audit_trials"] = 3
+    work, releases = tmp_path / "work", tmp_path / "releases"
+
+    def run(config_data, into):
+        return run_pipeline(
+            parse_config(config_data),
+            work,
+            workers=1,
+            show_progress=False,
+            releases_dir=into,
+            data_cards_dir=None,
+        )
+
+    first = run(data, releases)
+    manifest = json.loads((first.release.path / "manifest.json").read_text())
+    assert manifest["simulation"]["label_audit"]["n_trials"] == 3
+    simulate = CliRunner().invoke(app, ["--quiet", "simulate", "-w", str(work), "-j", "1"])
+    assert simulate.exit_code == 0, simulate.output
+    again = run(data, releases)
+    assert again.release.already_published  # identical content
+    data["simulate"]["audit_trials"] = 0
+    unaudited = run(data, tmp_path / "other")
+    manifest = json.loads((unaudited.release.path / "manifest.json").read_text())
+    assert "label_audit" not in manifest["simulation"]

@@ -209,8 +209,19 @@ def test_an_audit_is_reused_for_the_same_trials_and_removed_when_not_asked(
     monkeypatch.setattr(sim_stage, "run_label_audit", no_audit)
     simulate("--audit", "3")
     assert json.loads((trials_dir(work) / sim_stage.AUDIT_FILE).read_text()) == first
-    simulate()  # no audit asked: the old one would describe nothing of this run
-    assert not (trials_dir(work) / sim_stage.AUDIT_FILE).exists()
+    simulate()  # all cache hits, no audit asked: the audit of these trials stays valid
+    params = read_sim_params(trials_dir(work))
+
+    def key(n_trials, params_sha256=params.params_hash()):
+        return sim_stage.audit_key(work, params_sha256, "dlr_hit_2", n_trials, 0)
+
+    report = {k: v for k, v in first.items() if k != sim_stage.AUDIT_KEY}
+    assert sim_stage.current_audit(work, key(3)) == report
+    assert sim_stage.current_audit(work, key(4)) is None  # a release asking for another size
+    monkeypatch.undo()
+    simulate("--set", "timestep_s=0.0025")  # other trials: the audit describes none of them
+    changed = read_sim_params(trials_dir(work)).params_hash()
+    assert sim_stage.current_audit(work, key(3, changed)) is None
 
 
 def test_label_audit_is_written_and_counted(workdir, tmp_path):
