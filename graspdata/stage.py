@@ -103,6 +103,8 @@ class LastRun:
     release_path: Path | None
     stages_started: frozenset[str] = frozenset()
     releases_dir: Path | None = None  # where that run published (its --releases)
+    # stages whose newest run stopped in them (an error, a refused publish, an interrupt)
+    stages_unfinished: frozenset[str] = frozenset()
 
     def interrupted_in(self, stage: str) -> bool:
         """Whether the last run started ``stage`` and stopped before it ended."""

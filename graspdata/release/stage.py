@@ -323,7 +323,10 @@ def _release_status(ctx: StatusContext) -> StageStatus:
     release = effective_config(config).release
     assert release is not None
     name = release.name or config.pipeline.name
-    target = ctx.run.release_path or release_dir(ctx.releases_dir, name, release.version)
+    target = release_dir(ctx.releases_dir, name, release.version)
+    logged = ctx.run.release_path  # where a run published it, if this name and version
+    if logged is not None and Path(logged).parts[-2:] == (name, release.version):
+        target = Path(logged)
     manifest = Path(target) / MANIFEST
     if manifest.is_file():
         detail = f"published {target} (sha256 {sha256_file(manifest)[:12]})"

@@ -78,20 +78,27 @@ def last_run(workdir: Path) -> LastRun:
     newest = _read_log(logs[-1])
     failed = dict(newest.failed)
     seen = set(newest.started)
-    release, releases_dir = newest.release, None
+    unfinished = newest.started - newest.ended
+    # the release: the one the newest log that ran the release stage published (none when
+    # that run failed to), not an older run's
+    release, release_known = newest.release, "release" in newest.started
+    releases_dir = None
     if newest.listed & PUBLISHING_STAGES or not newest.listed:
         releases_dir = newest.releases_dir
     for path in reversed(logs[:-1]):
-        if releases_dir is not None and not (set(STAGE_READS) - seen):
+        if releases_dir is not None and release_known and not (set(STAGE_READS) - seen):
             break
         older = _read_log(path)
         for stage in older.started - seen:
             if stage in older.failed:
                 failed[stage] = older.failed[stage]
+            if stage not in older.ended:
+                unfinished.add(stage)
         seen |= older.started
         if releases_dir is None and older.listed & PUBLISHING_STAGES:
             releases_dir = older.releases_dir
-        release = release or older.release
+        if not release_known and "release" in older.started:
+            release, release_known = older.release, True
     return LastRun(
         logs[-1],
         newest.is_ended,
@@ -100,6 +107,7 @@ def last_run(workdir: Path) -> LastRun:
         release,
         frozenset(newest.started),
         releases_dir,
+        frozenset(unfinished),
     )
 
 
@@ -127,8 +135,19 @@ def workdir_status(workdir: Path, releases_dir: Path | None = None) -> list[Stag
     context = StatusContext(workdir, config, run, releases_dir)
     statuses: dict[str, StageStatus] = {}
     for stage in config.pipeline.stages:
-        statuses[stage] = _after_inputs(get_stage(stage).status(context), statuses)
+        status = _after_inputs(get_stage(stage).status(context), statuses)
+        statuses[stage] = _after_stopped_run(status, run)
     return list(statuses.values())
+
+
+def _after_stopped_run(status: StageStatus, run: LastRun) -> StageStatus:
+    """A stage its newest run stopped in is not done, whatever its files say: a refused
+    publish leaves the earlier release in place, which looks published."""
+    if status.state != "done" or status.stage not in run.stages_unfinished:
+        return status
+    detail = "its last run stopped in it (an error or an interrupt)"
+    detail += f"; {status.detail}" if status.detail else ""
+    return replace(status, state="pending", detail=detail)
 
 
 def _after_inputs(status: StageStatus, earlier: dict[str, StageStatus]) -> StageStatus:

@@ -169,3 +169,27 @@ def test_an_audited_release_is_republished_identical_after_a_plain_simulate(tiny
     unaudited = run(data, tmp_path / "other")
     manifest = json.loads((unaudited.release.path / "manifest.json").read_text())
     assert "label_audit" not in manifest["simulation"]
+
+
+def test_status_follows_the_configured_release_and_a_run_that_stopped(finished_run, tmp_path):
+    """A new version whose run stopped before publishing is not done because 1.0.0 is; a
+    refused publish (the version exists with other content) is not done either."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    resolved = json.loads((copy / "pipeline.resolved.json").read_text())
+    resolved["release"]["version"] = "2.0.0"
+    (copy / "pipeline.resolved.json").write_text(json.dumps(resolved))
+    states = {s.stage: s for s in workdir_status(copy)}
+    assert states["release"].state == "pending"
+    assert states["release"].detail.endswith("2.0.0 not published"), states["release"]
+    resolved["release"]["version"] = "1.0.0"
+    (copy / "pipeline.resolved.json").write_text(json.dumps(resolved))
+    assert {s.stage: s.state for s in workdir_status(copy)}["release"] == "done"
+    log = run_logs(copy)[-1]  # as a run whose publish was refused: release started, no end
+    events = [e for e in read_events(log) if e["event"] not in ("stage_end", "run_end")]
+    events += [e for e in read_events(log) if e["event"] == "stage_end" and e["stage"] != "release"]
+    events.append({"event": "error", "stage": "release", "error": "already published"})
+    log.write_text("".join(json.dumps(e) + "\n" for e in events))
+    states = {s.stage: s for s in workdir_status(copy)}
+    assert states["release"].state == "pending"
+    assert "its last run stopped in it" in states["release"].detail
