@@ -168,6 +168,7 @@ def _refuse_replacing_other_files(
     same bytes replaces its row.
     """
     by_id = {row["object_id"]: row for row in existing}
+    built_here = {Path(s.source_path).resolve() for s in sources}
     clashes = []
     for source in sources:
         row = by_id.get(source.object_id)
@@ -175,6 +176,14 @@ def _refuse_replacing_other_files(
             continue
         old, new = Path(row["source_path"]), Path(source.source_path)
         if not (old.is_file() and new.is_file()) or old.resolve() == new.resolve():
+            continue
+        if old.resolve() in built_here:  # still built, under another id (part.obj beside
+            log.warning(  # part.stl moves the plain id): the same folder, told apart
+                "objects: %s now stands for %s (%s is built under another id)",
+                source.object_id,
+                new,
+                old,
+            )
             continue
         if row["source_sha256"] != sha256_file(new):
             clashes.append(f"{source.object_id!r} ({old} in the workdir, {new} here)")

@@ -102,6 +102,15 @@ def test_merge_refuses_an_object_of_another_file_with_the_same_id(tmp_path, fast
     with pytest.raises(ObjectSetError, match=r"'mesh_box' \(.*mA/box.stl in the workdir"):
         build_objects(work, _config(second, fast_processing), merge=True)
     assert table_path(work).read_bytes() == before
+    # a second format beside the first in the same folder moves the plain id: no refusal
+    write_mesh(first / "box.obj", can_mesh())
+    ids = [
+        r["object_id"]
+        for r in build_objects(work, _config(first, fast_processing), merge=True).records
+    ]
+    assert ids == ["mesh_box", "mesh_box_stl"]
+    (first / "box.obj").unlink()
+    build_objects(work, _config(first, fast_processing), merge=True)
     # the same bytes elsewhere, or a folder that moved: the row follows the file
     moved = tmp_path / "moved"
     first.rename(moved)
