@@ -22,7 +22,14 @@ import pyarrow.parquet as pq
 import graspdata.evaluation.predictions as preds
 from graspdata.config import EvaluateStageConfig
 from graspdata.evaluation.pregrasp import PregraspRule
-from graspdata.evaluation.report import REPORT, SUMMARY, methods_table, summarize, write_report
+from graspdata.evaluation.report import (
+    PLOTS,
+    REPORT,
+    SUMMARY,
+    methods_table,
+    summarize,
+    write_report,
+)
 from graspdata.evaluation.run import (
     OUTCOMES,
     ObjectEvaluation,
@@ -123,7 +130,7 @@ def run_evaluation(
     plan = plan_evaluation(tables, source, out_dir, rule, settings.penetration)
     tasks, failures = run_planned(plan, executor, show_progress)
     if failures:  # the caller reports them; no report of part of the grasps, nor an old one
-        for name in (OUTCOMES, SUMMARY):
+        for name in (OUTCOMES, SUMMARY, REPORT, *PLOTS.values()):
             (Path(out_dir) / name).unlink(missing_ok=True)
         seconds = time.perf_counter() - started
         return EvaluationReport(Path(out_dir), {"methods": {}}, tasks, failures, seconds)

@@ -388,6 +388,7 @@ def test_a_failed_task_is_reported_by_the_runner_not_a_traceback(
     assert failed.exit_code == 1, failed.output
     assert failed.exception is None or isinstance(failed.exception, SystemExit)
     assert "incomplete: evaluate" in failed.output and "disk full" in failed.output
-    assert not (out / "summary.json").exists()  # no report of part of the grasps
+    left = sorted(p.name for p in out.rglob("*") if p.suffix in (".json", ".md", ".png"))
+    assert left == [], left  # no report of part of the grasps, nor the old one
     with pytest.raises(RuntimeError, match="evaluation tasks failed"):  # the Python API raises
         graspdata.evaluate(predictions, release, out, workers=1)
