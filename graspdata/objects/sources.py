@@ -9,8 +9,10 @@ repair, caching and failure handling.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import re
+import unicodedata
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,8 +24,17 @@ _ID_SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
 
 
 def safe_object_id(text: str) -> str:
-    """A file-system and URL safe identifier derived from free text."""
-    cleaned = _ID_SAFE.sub("_", text).strip("._")
+    """A file-system and URL safe identifier derived from free text.
+
+    ASCII text keeps its letters, digits, ``_``, ``.`` and ``-``. Text with other
+    characters (``杯.stl``, ``äx``) keeps what NFKD folds to ASCII and gets the first 8 hex
+    digits of its sha256, so two names that differ only there (``杯``, ``碗``) stay apart.
+    """
+    folded = unicodedata.normalize("NFKD", text).encode("ascii", "ignore").decode("ascii")
+    cleaned = _ID_SAFE.sub("_", folded).strip("._")
+    if not text.isascii():
+        digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:8]
+        cleaned = f"{cleaned}_{digest}" if cleaned else digest
     if not cleaned:
         raise ValueError(f"cannot derive an object id from {text!r}")
     return cleaned

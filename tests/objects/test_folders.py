@@ -147,3 +147,14 @@ def test_missing_folder_is_a_clear_error(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="no .obj files"):
         enumerate_egad_dir(tmp_path / "empty")
+
+
+def test_names_outside_ascii_give_ids_that_stay_apart(tmp_path):
+    root = tmp_path / "meshes"
+    for name in ("杯.stl", "碗.stl", "äx.stl", "öx.stl", "mug.stl"):
+        write_mesh(root / name, box_mesh())
+    ids = {s.name: s.object_id for s in enumerate_mesh_dir(root)}
+    assert len(set(ids.values())) == 5
+    assert ids["mug"] == "mesh_mug"  # ASCII names keep their ids
+    assert ids["äx"].startswith("mesh_ax_") and ids["杯"].startswith("mesh_")
+    assert ids == {s.name: s.object_id for s in enumerate_mesh_dir(root)}  # stable
