@@ -51,6 +51,7 @@ def evaluate_command(
     from graspdata.config import ConfigError, parse_config
     from graspdata.evaluation.predictions import PredictionsError
     from graspdata.evaluation.source import SourceError
+    from graspdata.runs.evaluate import evaluation_stages
 
     files = [*predictions, *compare]
     for path in (*files, objects):
@@ -73,7 +74,13 @@ def evaluate_command(
         raise fail(str(error), code=2) from None
     try:
         summary = run_command(
-            config, out_dir, workers, executor, address, stages=["evaluate"], data_cards_dir=None
+            config,
+            out_dir,
+            workers,
+            executor,
+            address,
+            stages=evaluation_stages(out_dir),
+            data_cards_dir=None,
         )
     except (PredictionsError, SourceError) as error:
         raise fail(str(error), code=2) from None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -37,6 +38,26 @@ def _as_path(predictions: Any, out_dir: Path, name: str) -> Path:
         with atomic_path(path) as tmp:
             tmp.write_bytes(data)
     return path
+
+
+def evaluation_stages(out_dir: Path) -> list[str] | None:
+    """``None`` (run the evaluate-only config as a whole, recording it for ``graspdata
+    status``) for a fresh output folder; ``["evaluate"]`` when ``out_dir`` is another
+    pipeline's workdir, whose recorded config must stay that pipeline's."""
+    from graspdata.workdir import RESOLVED_CONFIG
+
+    resolved = Path(out_dir) / RESOLVED_CONFIG
+    if resolved.is_file() and not _is_evaluation(resolved):
+        return ["evaluate"]
+    return None
+
+
+def _is_evaluation(resolved: Path) -> bool:
+    try:
+        stages = json.loads(resolved.read_text())["pipeline"]["stages"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+    return stages == ["evaluate"]
 
 
 def evaluate(
@@ -89,6 +110,7 @@ def evaluate(
         show_progress=show_progress,
         data_cards_dir=None,
         address=address,
+        stages=evaluation_stages(out_dir),
     )
     report = summary.results["evaluate"]
     if report.failures:

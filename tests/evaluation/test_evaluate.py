@@ -392,3 +392,24 @@ def test_a_failed_task_is_reported_by_the_runner_not_a_traceback(
     assert left == [], left  # no report of part of the grasps, nor the old one
     with pytest.raises(RuntimeError, match="evaluation tasks failed"):  # the Python API raises
         graspdata.evaluate(predictions, release, out, workers=1)
+
+
+def test_status_of_an_evaluation_folder_shows_the_evaluation(release, successes, tmp_path):
+    """`graspdata evaluate --out EV` records its config, so `graspdata status EV` shows the
+    evaluate stage; a pipeline workdir used as --out keeps its own recorded config."""
+    from graspdata.runs.status import workdir_status
+
+    predictions = _write(successes.slice(0, 3).select(SUCCESS_COLUMNS), tmp_path / "p.parquet")
+    out = tmp_path / "ev"
+    args = ["evaluate", str(predictions), "--objects", str(release), "--out", str(out), "-j", "1"]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    assert [(s.stage, s.state) for s in workdir_status(out)] == [("evaluate", "done")]
+    assert CliRunner().invoke(app, args).exit_code == 0  # again: still an evaluation folder
+    assert [s.stage for s in workdir_status(out)] == ["evaluate"]
+    work = tmp_path / "work"
+    work.mkdir()
+    recorded = '{"pipeline": {"name": "mine", "stages": ["objects"]}, "objects": {"sets": []}}'
+    (work / "pipeline.resolved.json").write_text(recorded)
+    args[args.index(str(out))] = str(work)
+    assert CliRunner().invoke(app, args).exit_code == 0
+    assert (work / "pipeline.resolved.json").read_text() == recorded
