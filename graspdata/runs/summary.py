@@ -84,19 +84,27 @@ def rejected_objects(summary: PipelineSummary) -> list[tuple[str, str]]:
     ]
 
 
+def _pipeline_position(stage: str) -> int:
+    """Where ``stage`` stands in the registry (unregistered names last)."""
+    return STAGE_NAMES.index(stage) if stage in STAGE_NAMES else len(STAGE_NAMES)
+
+
 def summary_tables(summary: PipelineSummary) -> list[Table]:
     """The stage table, and a table of rejected objects when there are any."""
     stages = Table(title="graspdata run", title_justify="left")
     for column in ("stage", "seconds", "done", "cached", "failed", "detail"):
         stages.add_column(column, justify="right" if column in ("seconds", "cached") else "left")
-    for stage in summary.stage_seconds:
+    ran = [*summary.stage_seconds, *summary.skipped]
+    for stage in sorted(ran, key=_pipeline_position):  # a held-back stage in its place
+        if stage in summary.skipped:
+            reads = summary.skipped[stage]
+            stages.add_row(stage, "", "not run", "", "", f"reads {reads}, which had failed tasks")
+            continue
         line = stage_line(stage, summary)
         cached = "" if line.cached is None else str(line.cached)
         stages.add_row(
             stage, f"{line.seconds:.1f}", line.done, cached, str(line.failed), line.detail
         )
-    for stage, reads in summary.skipped.items():
-        stages.add_row(stage, "", "not run", "", "", f"reads {reads}, which had failed tasks")
     stages.add_row("total", f"{sum(summary.stage_seconds.values()):.1f}", "", "", "", "")
     tables = [stages]
     rejected = rejected_objects(summary)

@@ -51,6 +51,21 @@ def test_the_summary_shows_time_success_rate_and_rejections(finished_run):
     assert "rejected objects" not in text  # none were rejected
 
 
+def test_a_held_back_stage_stands_in_its_place_in_the_summary(finished_run):
+    import copy
+
+    summary = copy.copy(finished_run[2])
+    summary.stage_seconds = {k: v for k, v in summary.stage_seconds.items() if k != "filter"}
+    summary.skipped = {"filter": "simulate"}
+    console = Console(width=200, record=True)
+    console.print(summary_tables(summary)[0])
+    rows = [
+        line.split("│")[1].strip() for line in console.export_text().splitlines() if "│" in line
+    ]
+    stages = [name for name in rows if name and name != "stage"]
+    assert stages == ["objects", "sample", "simulate", "filter", "split", "release", "total"]
+
+
 def test_status_tells_done_partial_and_stale(finished_run, tmp_path):
     work, releases, summary = finished_run
     assert [(s.stage, s.state) for s in workdir_status(work, releases)] == [
