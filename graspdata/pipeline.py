@@ -132,6 +132,8 @@ def run_pipeline(
                         summary.results[name] = stage.run(context)
                 except Exception as error:
                     runlog.event("error", stage=name, error=describe_exception(error))
+                    with contextlib.suppress(AttributeError):  # what ran before it, to show
+                        error.partial_summary = summary  # type: ignore[attr-defined]
                     raise
                 except KeyboardInterrupt as error:  # SIGINT, or SIGTERM (runs.signals)
                     error.stage = name  # type: ignore[attr-defined]  # for the user's message

@@ -138,7 +138,11 @@ def run(
             releases_dir=releases,
             data_cards_dir=data_cards,
         )
-    except ReleaseError as error:
+    except ReleaseError as error:  # a refused publish: show what the stages before it did
+        partial = getattr(error, "partial_summary", None)
+        if partial is not None and partial.stage_seconds:
+            for table in summary_tables(partial):
+                out.print(table)
         raise fail(str(error)) from None
     for table in summary_tables(summary):
         out.print(table)

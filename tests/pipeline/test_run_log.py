@@ -208,3 +208,18 @@ def test_status_follows_the_configured_release_and_a_run_that_stopped(finished_r
     states = {s.stage: s for s in workdir_status(copy)}
     assert states["release"].state == "pending"
     assert "its last run stopped in it" in states["release"].detail
+
+
+def test_a_refused_publish_still_shows_what_the_stages_before_it_did(tiny_meshes, tmp_path):
+    from tests.pipeline.tiny import tiny_toml
+
+    config = tmp_path / "tiny.toml"
+    config.write_text(tiny_toml(tiny_meshes))
+    args = ["run", str(config), "-w", str(tmp_path / "w"), "-j", "1"]
+    args += ["--releases", str(tmp_path / "r"), "--data-cards", str(tmp_path / "cards")]
+    assert CliRunner().invoke(app, ["--quiet", *args]).exit_code == 0
+    config.write_text(tiny_toml(tiny_meshes).replace("min_successes = 1", "min_successes = 2"))
+    refused = CliRunner().invoke(app, ["--quiet", *args])
+    assert refused.exit_code == 1
+    assert "already published with different content" in refused.output
+    assert "graspdata run" in refused.output and "split" in refused.output  # the table
