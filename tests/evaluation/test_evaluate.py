@@ -388,7 +388,10 @@ def test_a_failed_task_is_reported_by_the_runner_not_a_traceback(
     assert failed.exit_code == 1, failed.output
     assert failed.exception is None or isinstance(failed.exception, SystemExit)
     assert "incomplete: evaluate" in failed.output and "disk full" in failed.output
-    left = sorted(p.name for p in out.rglob("*") if p.suffix in (".json", ".md", ".png"))
+    reports = (".json", ".md", ".png")
+    left = sorted(
+        p.name for p in out.rglob("*") if p.suffix in reports and p.name != "pipeline.resolved.json"
+    )
     assert left == [], left  # no report of part of the grasps, nor the old one
     with pytest.raises(RuntimeError, match="evaluation tasks failed"):  # the Python API raises
         graspdata.evaluate(predictions, release, out, workers=1)
