@@ -12,7 +12,6 @@ from graspdata.console import console, out, styled
 
 if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
-    from graspdata.executors import Executor
     from graspdata.runs.summary import PipelineSummary
 
 __all__ = ["console", "out", "fail", "error_text", "configure_logging", "State"]
@@ -117,14 +116,6 @@ def interrupted(error: BaseException) -> typer.Exit:
     from graspdata.runs.signals import interrupted_message, signal_of
 
     return fail(interrupted_message(error), code=128 + signal_of(error))
-
-
-def open_executor(kind: str, workers: int | None, address: str | None) -> Executor:
-    """The executor a stage command asked for (checked by ``check_executor_options``)."""
-    from graspdata.executors import make_executor
-
-    check_executor_options(kind, address)
-    return make_executor(kind, workers, address)
 
 
 class State:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import tomllib
 import zlib
-from collections import Counter, defaultdict
+from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
@@ -619,8 +619,3 @@ def task_image_ids(table: pa.Table, split: str | None = None) -> dict[int, list[
         if split is None or row["split"] == split:
             tasks[row["task_index"]].append(row["image_id"])
     return {index: sorted(ids) for index, ids in sorted(tasks.items())}
-
-
-def category_counts(images: Iterable[ImageRecord]) -> Counter[str]:
-    """How many images each z.txt category has (to review a shape map against)."""
-    return Counter(image.label.category for image in images if image.label is not None)

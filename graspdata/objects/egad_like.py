@@ -76,7 +76,6 @@ _ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "abs": np.abs,
     "identity": lambda z: z,
 }
-ACTIVATION_NAMES = tuple(_ACTIVATIONS)
 
 
 class DegenerateGenomeError(ValueError):

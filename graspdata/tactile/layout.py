@@ -7,16 +7,15 @@ Shared names (manifest, meshes, hand, card, plots) come from the grasp release l
 
 from __future__ import annotations
 
-from graspdata.release.layout import (
-    DATA_CARD,
-    HAND_DIR,
-    HULL_GLOB,
-    MANIFEST,
-    MESH_FILE,
-    MESHES_DIR,
-    MJCF_FILE,
-    PLOTS_DIR,
-)
+# Re-exported (``X as X``) for the tactile writer, checks and readers.
+from graspdata.release.layout import DATA_CARD as DATA_CARD
+from graspdata.release.layout import HAND_DIR as HAND_DIR
+from graspdata.release.layout import HULL_GLOB as HULL_GLOB
+from graspdata.release.layout import MANIFEST as MANIFEST
+from graspdata.release.layout import MESH_FILE as MESH_FILE
+from graspdata.release.layout import MESHES_DIR as MESHES_DIR
+from graspdata.release.layout import MJCF_FILE as MJCF_FILE
+from graspdata.release.layout import PLOTS_DIR as PLOTS_DIR
 
 # A manifest's ``kind``; ``graspdata check`` dispatches on it.
 KIND = "visual-tactile"
@@ -44,27 +43,3 @@ ZARR_ARRAYS: dict[str, tuple[str, tuple[str, ...], str]] = {
     "depth": ("uint16", ("view", "phase", "height", "width"), "mm (0: no return)"),
 }
 TIME_ARRAY = "time_s"
-
-
-__all__ = [
-    "DATA_CARD",
-    "FORMAT_VERSION",
-    "HAND_DIR",
-    "HULL_GLOB",
-    "KIND",
-    "MANIFEST",
-    "MANIFEST_SCHEMA",
-    "MESHES_DIR",
-    "MESH_FILE",
-    "MJCF_FILE",
-    "PARAMS_FILE",
-    "PHASES",
-    "PLOTS_DIR",
-    "SPLITS",
-    "TIME_ARRAY",
-    "TRIALS_SCHEMA",
-    "TRIALS_TABLE",
-    "TRIALS_ZARR",
-    "VIEWS",
-    "ZARR_ARRAYS",
-]

@@ -33,7 +33,6 @@ import numpy as np
 from graspdata.hands.spec import PALM_NAME, HandSpec
 from graspdata.rotations import frame_quat
 
-PHALANGES = ("proximal", "medial", "distal")
 # The hands whose phalanx capsules and palm face this layout was measured on. Another hand
 # has no touch sensors until it gets a layout of its own.
 TAXEL_LAYOUT_HANDS = ("dlr_hit_2",)
