@@ -91,7 +91,9 @@ def front_matter(facts: CardFacts) -> str:
     )
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A Markdown table as every card draws it: None as –, floats to 4 digits."""
+
     def cell(value: Any) -> str:
         if value is None:
             return "–"
@@ -126,7 +128,7 @@ def _statistics(facts: CardFacts, plot_prefix: str) -> str:
         "",
         "### Objects",
         "",
-        _table(
+        markdown_table(
             ["objects", "count"],
             [("total", counts["objects_total"]), ("kept (experiences)", counts["objects_kept"])]
             + [(f"dropped: {reason}", n) for reason, n in dropped],
@@ -137,7 +139,7 @@ def _statistics(facts: CardFacts, plot_prefix: str) -> str:
         "",
         "### Grasps per split",
         "",
-        _table(
+        markdown_table(
             ["split", "grasps", "share"],
             [
                 (s, counts["grasps"][s], counts["grasps"][s] / max(counts["grasps_total"], 1))
@@ -153,7 +155,7 @@ def _statistics(facts: CardFacts, plot_prefix: str) -> str:
         "",
         "Over every simulated candidate of the objects that have trials (kept or not).",
         "",
-        _table(
+        markdown_table(
             ["family", "objects", "kept", "candidates", "successes", "success rate"],
             [(*row, row[4] / row[3]) for row in family_success(facts.objects)],
         ),
@@ -168,7 +170,9 @@ def _statistics(facts: CardFacts, plot_prefix: str) -> str:
         "",
         "### Failure reasons (all trials of kept objects)",
         "",
-        _table(["reason", "trials"], sorted(stats.failure_reasons.items()) or [("none", 0)]),
+        markdown_table(
+            ["reason", "trials"], sorted(stats.failure_reasons.items()) or [("none", 0)]
+        ),
         "",
         "### Grasps per experience",
         "",
@@ -190,7 +194,7 @@ def _penetration_table(stats: GraspStats) -> str:
             rows.append((f"{label}: volume (mm³)", *volume))
     if not rows:
         return "Penetration was not measured (simulate.penetration = false)."
-    return _table(["grasps", "median", "p90", "p99", "max"], rows)
+    return markdown_table(["grasps", "median", "p90", "p99", "max"], rows)
 
 
 def _structure(m: Mapping[str, Any]) -> str:
@@ -209,7 +213,7 @@ def _structure(m: Mapping[str, Any]) -> str:
         [
             "## Dataset structure",
             "",
-            _table(["path", "content"], rows),
+            markdown_table(["path", "content"], rows),
             "",
             "A grasp row holds `grasp_id`, `object_id`, `split` (train/val/test), the settled "
             "wrist pose in the object frame (`wrist_translation` in m, `wrist_quaternion_wxyz`) "
@@ -396,8 +400,9 @@ def render_data_card(facts: CardFacts, plot_prefix: str = "") -> str:
     )
 
 
-def _save(figure: Any, path: Path) -> None:
-    """PNG bytes without a software/date stamp, so they hash the same every run."""
+def save_png(figure: Any, path: Path) -> None:
+    """A matplotlib figure as PNG bytes without a software/date stamp, so they hash the same
+    every run."""
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -417,7 +422,7 @@ def write_plots(root: Path, facts: CardFacts) -> list[str]:
     axes.set_ylabel("success rate (all candidates)")
     axes.set_title("Success rate per object family")
     axes.tick_params(axis="x", rotation=45)
-    _save(figure, root / PLOT_FILES["success_by_family"])
+    save_png(figure, root / PLOT_FILES["success_by_family"])
 
     depth_m, _, success = facts.stats.penetration()
     figure = Figure(figsize=(5, 3.2), layout="constrained")
@@ -434,7 +439,7 @@ def write_plots(root: Path, facts: CardFacts) -> list[str]:
     axes.set_ylabel("grasps")
     axes.set_title("Penetration depth of the released grasps")
     legend_if_labelled(axes)
-    _save(figure, root / PLOT_FILES["penetration"])
+    save_png(figure, root / PLOT_FILES["penetration"])
 
     kept = sorted((r for r in facts.objects if r["kept"]), key=lambda r: int(r["experience_index"]))
     figure = Figure(figsize=(6, 3.2), layout="constrained")
@@ -450,14 +455,8 @@ def write_plots(root: Path, facts: CardFacts) -> list[str]:
     axes.set_ylabel("grasps")
     axes.set_title("Grasps per experience and split")
     axes.legend(loc="upper right", fontsize=8)
-    _save(figure, root / PLOT_FILES["grasps_per_experience"])
+    save_png(figure, root / PLOT_FILES["grasps_per_experience"])
     return list(PLOT_FILES.values())
-
-
-def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """A Markdown table as the grasp card draws it (None as –, floats to 4 digits), for the
-    cards of other release kinds."""
-    return _table(header, rows)
 
 
 def legend_if_labelled(axes: Any, **options: Any) -> None:
@@ -465,8 +464,3 @@ def legend_if_labelled(axes: Any, **options: Any) -> None:
     empty box and a matplotlib warning (a release without failures, a trial set without slip)."""
     if axes.get_legend_handles_labels()[0]:
         axes.legend(**options)
-
-
-def save_png(figure: Any, path: Path) -> None:
-    """Save a matplotlib figure as PNG bytes without a software or date stamp."""
-    _save(figure, path)
