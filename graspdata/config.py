@@ -425,19 +425,9 @@ class SimulateStageConfig(StrictModel):
 
     def sim_params(self) -> Any:
         """The resolved ``SimParams`` (defaults + overrides); ValueError names a bad key."""
-        from dataclasses import fields
+        from graspdata.trial_params import SimParams, from_overrides
 
-        from graspdata.trial_params import SimParams
-
-        known = {f.name for f in fields(SimParams)}
-        unknown = sorted(set(self.params) - known)
-        if unknown:
-            raise ValueError(f"params.{unknown[0]}: unknown SimParams field")
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in self.params.items()}
-        try:
-            return SimParams(**values)
-        except (TypeError, ValueError) as error:
-            raise ValueError(f"params: {error}") from None
+        return from_overrides(SimParams, self.params, "params")
 
 
 TactileDirection = Literal["top", "right", "back"]

@@ -14,7 +14,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 TRIAL_PARAMS_FILE = "trial_params.json"
 # The sampler's collision tolerance, so a pre-grasp it accepts is never rejected here.
@@ -25,6 +25,7 @@ CONES = ("elliptic", "pyramidal")
 SOLVERS = ("newton", "cg", "pgs")
 SHA256_SCHEMA = {"type": "string", "pattern": "^[0-9a-f]{64}$"}
 # Fields added after parameter files were first written; absent from a file means None.
+_Settings = TypeVar("_Settings")
 ADDED_FIELDS = frozenset({"gravity_stable_speed_mps"})
 
 
@@ -170,6 +171,19 @@ class SimParams:
     def steps(self, duration_s: float) -> int:
         """Number of physics steps covering ``duration_s`` (at least one)."""
         return max(1, round(duration_s / self.timestep_s))
+
+
+def from_overrides(cls: type[_Settings], overrides: dict[str, Any], section: str) -> _Settings:
+    """``cls``'s defaults with ``overrides`` (a config section's table; lists become tuples);
+    the ValueError names the section and the first unknown key or the bad value."""
+    unknown = sorted(set(overrides) - {f.name for f in fields(cls)})  # type: ignore[arg-type]
+    if unknown:
+        raise ValueError(f"{section}.{unknown[0]}: unknown {cls.__name__} field")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{section}: {error}") from None
 
 
 def sim_params_from_json(text: str) -> SimParams:

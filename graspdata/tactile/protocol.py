@@ -44,12 +44,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from graspdata.atomic import sha256_json
 from graspdata.sampling.grasp_types import GRASP_TYPES
-from graspdata.trial_params import SHA256_SCHEMA, SimParams, sim_params_schema
+from graspdata.trial_params import SHA256_SCHEMA, SimParams, from_overrides, sim_params_schema
 
 # What this protocol changes in the grasp-validation trial's physics (``SimParams``), and
 # why: a lift and hold load the contacts for 3.5 s, and MuJoCo's soft friction lets a
@@ -206,24 +206,9 @@ def tactile_params_problems(payload: Any) -> list[str]:
 
 def protocol_from_overrides(overrides: dict[str, Any]) -> TactileProtocol:
     """``TactileProtocol`` defaults with ``overrides``; ValueError names an unknown key."""
-    known = {f.name for f in fields(TactileProtocol)}
-    unknown = sorted(set(overrides) - known)
-    if unknown:
-        raise ValueError(f"protocol.{unknown[0]}: unknown TactileProtocol field")
-    try:
-        return TactileProtocol(**overrides)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"protocol: {error}") from None
+    return from_overrides(TactileProtocol, overrides, "protocol")
 
 
 def sim_params_from_overrides(overrides: dict[str, Any]) -> SimParams:
     """``SimParams`` with ``SIM_PARAM_DEFAULTS`` and then ``overrides`` applied."""
-    values = {**SIM_PARAM_DEFAULTS, **overrides}
-    known = {f.name for f in fields(SimParams)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ValueError(f"params.{unknown[0]}: unknown SimParams field")
-    try:
-        return SimParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"params: {error}") from None
+    return from_overrides(SimParams, {**SIM_PARAM_DEFAULTS, **overrides}, "params")
