@@ -8,7 +8,8 @@ and any other columns, which are kept. It is a Parquet file, a folder of them, a
 ``.npz`` or an ``.h5`` file (one array or dataset per column; strings as bytes or str).
 
 A row that cannot be simulated as given becomes ``invalid_grasp`` with its reason and the
-run goes on: an unknown object, a θ of the wrong length, NaN or Inf, a quaternion whose
+run goes on: an unknown object, a θ of the wrong length, NaN or Inf (also a value beyond
+float32's range, which the trial's float32 input would make Inf), a quaternion whose
 norm is off by more than 1e-3 (within that it is normalised), an angle more than
 0.01 rad outside the hand's limits (within that it is clipped).
 """
@@ -228,6 +229,10 @@ def check_row(
             return None, f"{name}: {array}"
         if not np.isfinite(array).all():
             return None, f"{name}: NaN or Inf"
+        with np.errstate(over="ignore"):  # the trial runs in float32: 1e39 is Inf there
+            as_run = array.astype(np.float32)
+        if not np.isfinite(as_run).all():
+            return None, f"{name}: beyond float32's range (|value| > 3.4e38), Inf as simulated"
         parts.append(array)
     translation, quaternion, theta = parts
     norm = float(np.linalg.norm(quaternion))

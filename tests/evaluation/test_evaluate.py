@@ -88,6 +88,7 @@ def test_bad_rows_are_named_and_the_others_run(release, successes, tmp_path):
         "unknown object": {**good, "object_id": "no_such_object"},
         "short theta": {**good, "joint_angles": good["joint_angles"][:5]},
         "nan": {**good, "wrist_translation": [float("nan"), 0.0, 0.0]},
+        "beyond float32": {**good, "wrist_translation": [1e39, 0.0, 0.0]},  # Inf as float32
         "bad quaternion": {**good, "wrist_quaternion_wxyz": [0.5, 0.0, 0.0, 0.0]},
         "far outside": {**good, "joint_angles": [float(v) - 0.1 for v in lower]},
         "near quaternion": {
@@ -114,6 +115,7 @@ def test_bad_rows_are_named_and_the_others_run(release, successes, tmp_path):
         "unknown object": "unknown object 'no_such_object'",
         "short theta": "joint_angles: 5 values, expected 20",
         "nan": "wrist_translation: NaN or Inf",
+        "beyond float32": "wrist_translation: beyond float32's range",
         "bad quaternion": "wrist_quaternion_wxyz: norm 0.5, not within 1e-3 of 1",
         "far outside": "outside the hand's limits",
     }
