@@ -26,6 +26,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from graspdata.stage import StageInputError
+from graspdata.workdir import RESOLVED_CONFIG
 
 REQUIRED_COLUMNS = ("object_id", "wrist_translation", "wrist_quaternion_wxyz", "joint_angles")
 QUATERNION_NORM_TOLERANCE = 1e-3
@@ -72,9 +73,16 @@ def read_predictions(path: Path) -> pa.Table:
 
 def _read(path: Path) -> pa.Table:
     if path.is_dir():
-        parts = sorted(path.rglob("*.parquet"))
+        parts = folder_parts(path)
         if not parts:
             raise PredictionsError(f"{path}: a folder without .parquet files")
+        for part in parts:
+            missing = [c for c in REQUIRED_COLUMNS if c not in pq.read_schema(part).names]
+            if missing:  # as for a single file: its rows would all be "missing" otherwise
+                raise PredictionsError(
+                    f"{part}: missing required columns {missing} (a part of the predictions "
+                    f"folder {path}); see schemas/predictions.schema.json"
+                )
         indexed = ["grasp_index" in pq.read_schema(p).names for p in parts]
         if any(indexed) and not all(indexed):  # positions and given indices would collide
             without = parts[indexed.index(False)].relative_to(path)
@@ -82,13 +90,7 @@ def _read(path: Path) -> pa.Table:
                 f"{path}: {without} has no grasp_index column but other parts do; give every "
                 "part one, or none (then a row's index is its position)"
             )
-        return concat(
-            [
-                _normalized(pq.read_table(p), p) if _has_required(p) else pq.read_table(p)
-                for p in parts
-            ],
-            path,
-        )
+        return concat([_normalized(pq.read_table(p), p) for p in parts], path)
     if not path.is_file():
         raise PredictionsError(f"{path}: no such file or folder")
     if path.suffix == ".parquet":
@@ -100,8 +102,34 @@ def _read(path: Path) -> pa.Table:
     raise PredictionsError(f"{path}: expected .parquet, a folder of them, .npz or .h5")
 
 
-def _has_required(path: Path) -> bool:
-    return all(c in pq.read_schema(path).names for c in REQUIRED_COLUMNS)
+def folder_parts(folder: Path) -> list[Path]:
+    """The ``.parquet`` files of a predictions folder, in path order, leaving out every
+    subfolder that is a graspdata workdir or evaluation folder (it holds
+    ``pipeline.resolved.json``): an evaluation's own ``outcomes.parquet`` and shards are
+    not predictions."""
+    return [p for p in sorted(folder.rglob("*.parquet")) if not _in_a_workdir(p, folder)]
+
+
+def _in_a_workdir(part: Path, folder: Path) -> bool:
+    above = part.parent
+    while above != folder:
+        if (above / RESOLVED_CONFIG).is_file():
+            return True
+        above = above.parent
+    return False
+
+
+def refuse_output_inside(predictions: Sequence[Path], out_dir: Path) -> None:
+    """An output folder at or inside a predictions folder would be read back as predictions
+    by the next run (its outcomes and shards are Parquet files): refused."""
+    out = Path(out_dir).resolve()
+    for path in predictions:
+        folder = Path(path).resolve()
+        if folder.is_dir() and out.is_relative_to(folder):
+            raise PredictionsError(
+                f"{out_dir}: the output folder is inside the predictions folder {path}, whose "
+                "Parquet files are all read as predictions; choose an --out outside it"
+            )
 
 
 def concat(tables: Sequence[pa.Table], where: Path | str) -> pa.Table:

@@ -120,6 +120,7 @@ def run_evaluation(
     then no outcomes or summary are written.
     """
     started = time.perf_counter()
+    preds.refuse_output_inside(settings.predictions, out_dir)
     source = open_source(settings.objects)
     tables = [
         PredictionSet(preds.read_predictions(path), name, named)

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 import graspdata
 from graspdata.cli.main import app
-from graspdata.evaluation.predictions import PredictionsError
+from graspdata.evaluation.predictions import PredictionsError, read_predictions
 from graspdata.hands.spec import load_hand_spec
 from graspdata.release.reader import open_release
 from graspdata.sim import object_trials
@@ -418,3 +418,30 @@ def test_status_of_an_evaluation_folder_shows_the_evaluation(release, successes,
     args[args.index(str(out))] = str(work)
     assert CliRunner().invoke(app, args).exit_code == 0
     assert (work / "pipeline.resolved.json").read_text() == recorded
+
+
+def test_an_output_folder_inside_the_predictions_folder_is_refused(release, successes, tmp_path):
+    """Its outcomes and shards would be read back as predictions by the next run."""
+    table = successes.slice(0, 3).select(SUCCESS_COLUMNS)
+    folder = tmp_path / "preds"
+    folder.mkdir()
+    _write(table, folder / "part-0.parquet")
+    with pytest.raises(PredictionsError, match="inside the predictions folder"):
+        graspdata.evaluate(folder, release, folder / "eval")
+    old = folder / "old_eval"  # an evaluation folder left there: not read as predictions
+    old.mkdir()
+    (old / "pipeline.resolved.json").write_text("{}")
+    _write(table, old / "outcomes.parquet")
+    (old / "shards").mkdir()
+    _write(table, old / "shards" / "x.parquet")
+    assert read_predictions(folder).num_rows == 3
+
+
+def test_a_folder_part_without_a_required_column_is_one_clear_error(successes, tmp_path):
+    table = successes.slice(0, 4).select(SUCCESS_COLUMNS)
+    folder = tmp_path / "parts"
+    folder.mkdir()
+    _write(table.slice(0, 2), folder / "a.parquet")
+    _write(table.slice(2, 2).drop_columns(["joint_angles"]), folder / "b.parquet")
+    with pytest.raises(PredictionsError, match=r"b.parquet: missing required columns \['joint_an"):
+        read_predictions(folder)
