@@ -51,11 +51,12 @@ def evaluate_command(
     from graspdata.config import ConfigError, parse_config
     from graspdata.evaluation.predictions import PredictionsError
     from graspdata.evaluation.source import SourceError
+    from graspdata.evaluation.stage import check_inputs
     from graspdata.runs.evaluate import evaluation_stages
 
     files = [*predictions, *compare]
     for path in (*files, objects):
-        if not path.exists():  # before the runner makes the output folder
+        if not path.exists():
             raise fail(f"{path}: no such file or folder", code=2)
     section: dict = {
         "predictions": [str(p.resolve()) for p in files],
@@ -73,6 +74,8 @@ def evaluate_command(
     except ConfigError as error:
         raise fail(str(error), code=2) from None
     try:
+        assert config.evaluate is not None
+        check_inputs(config.evaluate, out_dir)  # before the runner makes the output folder
         summary = run_command(
             config,
             out_dir,

@@ -62,13 +62,18 @@ def read_predictions(path: Path) -> pa.Table:
         raise PredictionsError(
             f"{path}: cannot be read ({type(error).__name__}: {error})"
         ) from None
+    return checked_table(table, path)
+
+
+def checked_table(table: pa.Table, where: Path) -> pa.Table:
+    """``table`` with the required columns as string and float64 lists, or one error."""
     missing = [c for c in REQUIRED_COLUMNS if c not in table.column_names]
     if missing:
         raise PredictionsError(
-            f"{path}: missing required columns {missing} (has {table.column_names}); see "
+            f"{where}: missing required columns {missing} (has {table.column_names}); see "
             "schemas/predictions.schema.json"
         )
-    return _normalized(table, path)
+    return _normalized(table, where)
 
 
 def _read(path: Path) -> pa.Table:

@@ -178,6 +178,7 @@ class PlannedEvaluation:
     inputs: pa.Table  # every prediction row, files in order (the user's columns only)
     jobs: list[ObjectEvaluationJob]
     invalid: list[dict[str, Any]]
+    key: str = ""  # what the outcomes depend on: the protocol, the tasks, the input rows
 
 
 def _shard_path(out_dir: Path, method: str, object_id: str) -> Path:
@@ -276,7 +277,22 @@ def plan_evaluation(
             )
         )
     merged = preds.concat([t.table for t in tables], "the predictions")
-    return PlannedEvaluation(merged, jobs, invalid)
+    key = sha256_json(
+        {
+            **common,
+            "tasks": [job.key for job in jobs],
+            "invalid": invalid,
+            "inputs": _table_sha256(merged),
+        }
+    )
+    return PlannedEvaluation(merged, jobs, invalid, key)
+
+
+def _table_sha256(table: pa.Table) -> str:
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_stream(sink, table.schema) as writer:
+        writer.write_table(table)
+    return hashlib.sha256(sink.getvalue()).hexdigest()
 
 
 def _request_json(request: preds.GraspRequest) -> list[Any]:
@@ -351,6 +367,7 @@ def merge_outcomes(plan: PlannedEvaluation, out_dir: Path) -> pa.Table:
         columns.append(plan.inputs.column(name))
         names.append(renamed)
     merged = pa.table(columns + outcomes.columns, names=names + outcomes.column_names)
+    merged = merged.replace_schema_metadata({CACHE_KEY_METADATA: plan.key.encode()})
     with atomic_path(Path(out_dir) / OUTCOMES) as tmp:
         pq.write_table(merged, tmp, compression="zstd")
     return merged

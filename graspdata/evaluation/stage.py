@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import mujoco
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 import graspdata.evaluation.predictions as preds
@@ -38,10 +40,11 @@ from graspdata.evaluation.run import (
     plan_evaluation,
     run_planned,
 )
-from graspdata.evaluation.source import open_source
+from graspdata.evaluation.source import ObjectSource, open_source
 from graspdata.sim.diversity import entropy_joints
 from graspdata.stage import Stage, StageContext, StageLine, StageStatus, StatusContext
 from graspdata.trial_params import SimParams
+from graspdata.workdir import read_cache_key
 
 log = logging.getLogger(__name__)
 
@@ -108,6 +111,41 @@ def _refuse_merged_names(tables: list[PredictionSet], settings: EvaluateStageCon
         )
 
 
+def _inputs(
+    settings: EvaluateStageConfig, out_dir: Path, unwritten: Mapping[Path, pa.Table] | None = None
+) -> tuple[ObjectSource, list[PredictionSet]]:
+    """The source and the predictions, or the ``StageInputError`` that refuses them."""
+    preds.refuse_output_inside(settings.predictions, out_dir)
+    source = open_source(settings.objects)
+    unwritten = unwritten or {}
+    tables = [
+        PredictionSet(
+            preds.checked_table(unwritten[path], path)
+            if path in unwritten
+            else preds.read_predictions(path),
+            name,
+            named,
+        )
+        for path, name, named in _method_names(settings)
+    ]
+    _refuse_merged_names(tables, settings)
+    if not any(t.table.num_rows for t in tables):
+        raise preds.PredictionsError("the predictions hold no rows: nothing to evaluate")
+    return source, tables
+
+
+def check_inputs(
+    settings: EvaluateStageConfig, out_dir: Path, unwritten: Mapping[Path, pa.Table] | None = None
+) -> None:
+    """Refuse bad input before the runner makes ``out_dir`` or writes its config there.
+
+    ``graspdata evaluate`` and ``graspdata.evaluate`` call it first, so rejected input
+    leaves no folder and no config of its own beside an earlier run's results;
+    ``unwritten`` are tables the API writes into ``out_dir`` only once they are accepted.
+    """
+    _inputs(settings, out_dir, unwritten)
+
+
 def run_evaluation(
     settings: EvaluateStageConfig,
     out_dir: Path,
@@ -120,19 +158,15 @@ def run_evaluation(
     then no outcomes or summary are written.
     """
     started = time.perf_counter()
-    preds.refuse_output_inside(settings.predictions, out_dir)
-    source = open_source(settings.objects)
-    tables = [
-        PredictionSet(preds.read_predictions(path), name, named)
-        for path, name, named in _method_names(settings)
-    ]
-    _refuse_merged_names(tables, settings)
+    source, tables = _inputs(settings, out_dir)
     rule = rule_for(settings, source.params)
     plan = plan_evaluation(tables, source, out_dir, rule, settings.penetration)
+    outcomes_path = Path(out_dir) / OUTCOMES
+    if not (outcomes_path.is_file() and read_cache_key(outcomes_path) == plan.key):
+        _remove_results(out_dir)  # another run's: never beside this run's config, if stopped
     tasks, failures = run_planned(plan, executor, show_progress)
     if failures:  # the caller reports them; no report of part of the grasps, nor an old one
-        for name in (OUTCOMES, SUMMARY, REPORT, *PLOTS.values()):
-            (Path(out_dir) / name).unlink(missing_ok=True)
+        _remove_results(out_dir)
         seconds = time.perf_counter() - started
         return EvaluationReport(Path(out_dir), {"methods": {}}, tasks, failures, seconds)
     outcomes = merge_outcomes(plan, out_dir)
@@ -158,6 +192,11 @@ def run_evaluation(
     )
     write_report(out_dir, summary, outcomes)
     return EvaluationReport(Path(out_dir), summary, tasks, failures, time.perf_counter() - started)
+
+
+def _remove_results(out_dir: Path) -> None:
+    for name in (OUTCOMES, SUMMARY, REPORT, *PLOTS.values()):
+        (Path(out_dir) / name).unlink(missing_ok=True)
 
 
 def _run(ctx: StageContext) -> EvaluationReport:

@@ -18,14 +18,12 @@ if TYPE_CHECKING:
 INPUTS_DIR = "inputs"
 
 
-def _as_path(predictions: Any, out_dir: Path, name: str) -> Path:
-    """A predictions file: a path as it is, a table (Arrow or pandas) written to ``out_dir``.
+def _table_file(predictions: Any, out_dir: Path, name: str) -> tuple[Path, pa.Table, bytes]:
+    """Where a table (Arrow or pandas) is written in ``out_dir``, the table, its bytes.
 
     A table's file is ``inputs/<content hash>/<name>.parquet``: the method takes the file's
     name when the table has no ``method`` column, as for any file.
     """
-    if isinstance(predictions, str | Path):
-        return Path(predictions)
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -34,10 +32,7 @@ def _as_path(predictions: Any, out_dir: Path, name: str) -> Path:
     pq.write_table(table, sink)
     data = sink.getvalue().to_pybytes()
     path = out_dir / INPUTS_DIR / hashlib.sha256(data).hexdigest()[:16] / f"{name}.parquet"
-    if not path.is_file():
-        with atomic_path(path) as tmp:
-            tmp.write_bytes(data)
-    return path
+    return path, table, data
 
 
 def evaluation_stages(out_dir: Path) -> list[str] | None:
@@ -82,6 +77,7 @@ def evaluate(
     nothing twice.
     """
     from graspdata.config import parse_config
+    from graspdata.evaluation.stage import check_inputs
     from graspdata.pipeline import run_pipeline
 
     out_dir = Path(out).resolve()
@@ -91,9 +87,14 @@ def evaluate(
         else list(predictions)
     )
     names = ["predictions"] if len(given) == 1 else [f"predictions_{i}" for i in range(len(given))]
-    paths = [
-        str(_as_path(p, out_dir, name).resolve()) for p, name in zip(given, names, strict=True)
-    ]
+    paths, unwritten = [], {}
+    for p, name in zip(given, names, strict=True):
+        if isinstance(p, str | Path):
+            paths.append(str(Path(p).resolve()))
+            continue
+        path, table, data = _table_file(p, out_dir, name)
+        paths.append(str(path))
+        unwritten[path] = (table, data)
     section: dict[str, Any] = {"predictions": paths, "objects": str(Path(objects).resolve())}
     if methods is not None:
         section["methods"] = list(methods)
@@ -102,6 +103,13 @@ def evaluate(
         {"pipeline": {"name": "evaluate", "stages": ["evaluate"]}, "evaluate": section},
         origin="graspdata.evaluate",
     )
+    assert config.evaluate is not None
+    # bad input is refused before out_dir is made; the tables are written once accepted
+    check_inputs(config.evaluate, out_dir, {path: t for path, (t, _) in unwritten.items()})
+    for path, (_, data) in unwritten.items():
+        if not path.is_file():
+            with atomic_path(path) as tmp:
+                tmp.write_bytes(data)
     summary = run_pipeline(
         config,
         out_dir,

@@ -445,3 +445,41 @@ def test_a_folder_part_without_a_required_column_is_one_clear_error(successes, t
     _write(table.slice(2, 2).drop_columns(["joint_angles"]), folder / "b.parquet")
     with pytest.raises(PredictionsError, match=r"b.parquet: missing required columns \['joint_an"):
         read_predictions(folder)
+
+
+def test_a_new_run_that_stops_leaves_no_old_results(release, successes, tmp_path, monkeypatch):
+    """Old outcomes beside a new run's recorded config would be taken for its results."""
+    from graspdata.evaluation import stage
+
+    out = tmp_path / "out"
+    first = _write(successes.slice(0, 2).select(SUCCESS_COLUMNS), tmp_path / "a.parquet")
+    graspdata.evaluate(first, release, out, workers=1)
+    results = ("outcomes.parquet", "summary.json", "report.md")
+    assert all((out / name).is_file() for name in results)
+
+    class Stopped(Exception):
+        pass
+
+    def stop(*args, **kwargs):
+        raise Stopped  # as a SIGTERM between planning and the trials
+
+    monkeypatch.setattr(stage, "run_planned", stop)
+    with pytest.raises(Stopped):  # the same inputs again: their results stay
+        graspdata.evaluate(first, release, out, workers=1)
+    assert all((out / name).is_file() for name in results)
+    other = _write(successes.slice(2, 2).select(SUCCESS_COLUMNS), tmp_path / "b.parquet")
+    with pytest.raises(Stopped):
+        graspdata.evaluate(other, release, out, workers=1)
+    assert [name for name in results if (out / name).exists()] == []
+
+
+def test_rejected_input_leaves_no_output_folder(release, successes, tmp_path):
+    empty = successes.slice(0, 0).select(SUCCESS_COLUMNS)
+    with pytest.raises(PredictionsError, match="no rows"):
+        graspdata.evaluate(empty, release, tmp_path / "api")
+    assert not (tmp_path / "api").exists()
+    path = _write(empty, tmp_path / "empty.parquet")
+    args = ["evaluate", str(path), "--objects", str(release), "--out", str(tmp_path / "cli")]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2 and "no rows" in result.output, result.output
+    assert not (tmp_path / "cli").exists()
