@@ -213,7 +213,8 @@ def grasp_indices(
 
     Without the column a row's index is its position among the rows of its method and
     object, counted over every file (``counters`` carries the count from file to file).
-    With it, a row whose index is missing, negative or not an integer gets a reason.
+    With it, a row whose index is missing, negative or not an integer gets a reason; a
+    float that is a whole number is that integer.
     """
     if "grasp_index" not in table.column_names:
         indices: list[int | str] = []
@@ -223,9 +224,24 @@ def grasp_indices(
         return indices
     given = []
     for value in table.column("grasp_index").to_pylist():
-        ok = isinstance(value, int) and not isinstance(value, bool) and value >= 0
+        if isinstance(value, float) and value.is_integer() and 0 <= value <= 2**53:
+            value = int(value)  # a float column of whole numbers (pandas, with a NaN)
+        ok = isinstance(value, int) and not isinstance(value, bool) and 0 <= value < 2**63
         given.append(int(value) if ok else f"grasp_index {value!r} is not a non-negative integer")
     return given
+
+
+def refuse_other_hand(table: pa.Table, where: Path, hand: str, joint_names: Sequence[str]) -> None:
+    """Predictions none of whose rows has the hand's joint count are for another hand: one
+    error naming the hand, not every row invalid."""
+    lengths = set(pc.list_value_length(table.column("joint_angles")).drop_null().to_pylist())
+    if lengths and len(joint_names) not in lengths:
+        counts = " or ".join(str(n) for n in sorted(lengths))
+        raise PredictionsError(
+            f"{where}: every row's joint_angles has {counts} values, but the hand {hand} has "
+            f"{len(joint_names)} joints ({', '.join(joint_names)}): predictions for another "
+            "hand?"
+        )
 
 
 def _floats(value: object, length: int | None) -> np.ndarray | str:

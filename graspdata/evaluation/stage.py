@@ -129,6 +129,9 @@ def _inputs(
         for path, name, named in _method_names(settings)
     ]
     _refuse_merged_names(tables, settings)
+    hand = source.hand()
+    for path, table in zip(settings.predictions, tables, strict=True):
+        preds.refuse_other_hand(table.table, path, hand.name, hand.joint_names)
     if not any(t.table.num_rows for t in tables):
         raise preds.PredictionsError("the predictions hold no rows: nothing to evaluate")
     return source, tables

@@ -483,3 +483,27 @@ def test_rejected_input_leaves_no_output_folder(release, successes, tmp_path):
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 2 and "no rows" in result.output, result.output
     assert not (tmp_path / "cli").exists()
+
+
+def test_predictions_for_another_hand_are_one_error_naming_the_hand(release, successes, tmp_path):
+    hand = load_hand_spec(open_release(release).hand_dir)
+    table = successes.slice(0, 3).select(SUCCESS_COLUMNS)
+    longer = [list(v) + [0.0, 0.0] for v in table.column("joint_angles").to_pylist()]
+    path = _write(_with_column(table, "joint_angles", longer), tmp_path / "p.parquet")
+    n = len(hand.joint_names)
+    with pytest.raises(
+        PredictionsError, match=rf"{n + 2} values, but the hand {hand.name} has {n}"
+    ):
+        graspdata.evaluate(path, release, tmp_path / "o")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_float_grasp_index_of_whole_numbers_is_accepted(release, successes, tmp_path):
+    """As pandas writes an integer column with a missing value."""
+    table = successes.slice(0, 3).select(SUCCESS_COLUMNS)
+    table = table.append_column("grasp_index", pa.array([4.0, 2.5, None], pa.float64()))
+    report = graspdata.evaluate(_write(table, tmp_path / "p.parquet"), release, tmp_path / "o")
+    rows = pq.read_table(report.outcomes_path).to_pylist()
+    assert rows[0]["valid"] and rows[0]["grasp_index"] == 4
+    assert "grasp_index 2.5 is not" in rows[1]["invalid_reason"]
+    assert "grasp_index None is not" in rows[2]["invalid_reason"]
