@@ -534,7 +534,7 @@ class EvaluateStageConfig(StrictModel):
 
     predictions: list[Path] = Field(min_length=1)
     objects: Path
-    methods: list[str] | None = Field(
+    methods: list[Annotated[str, Field(min_length=1)]] | None = Field(
         None,
         min_length=1,
         description="a name per predictions file (default: its method column or file name)",

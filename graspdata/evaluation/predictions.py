@@ -206,6 +206,19 @@ def method_column(table: pa.Table, default: str, given: bool = False) -> list[st
     return [default if m is None else str(m) for m in table.column("method").to_pylist()]
 
 
+def refuse_empty_methods(table: pa.Table, where: Path) -> None:
+    """A ``method`` column's empty name would name a row of the report with nothing."""
+    if "method" not in table.column_names:
+        return
+    names = table.column("method").to_pylist()
+    empty = next((i for i, m in enumerate(names) if m is not None and str(m) == ""), None)
+    if empty is not None:
+        raise PredictionsError(
+            f"{where}: row {empty} has an empty method name; name it, or leave it null (then "
+            "the file's name)"
+        )
+
+
 def grasp_indices(
     table: pa.Table, methods: Sequence[str], objects: Sequence[str], counters: dict
 ) -> list[int | str]:

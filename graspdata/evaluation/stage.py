@@ -132,6 +132,8 @@ def _inputs(
     hand = source.hand()
     for path, table in zip(settings.predictions, tables, strict=True):
         preds.refuse_other_hand(table.table, path, hand.name, hand.joint_names)
+        if not table.named:
+            preds.refuse_empty_methods(table.table, path)
     if not any(t.table.num_rows for t in tables):
         raise preds.PredictionsError("the predictions hold no rows: nothing to evaluate")
     return source, tables

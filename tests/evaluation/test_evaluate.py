@@ -507,3 +507,15 @@ def test_a_float_grasp_index_of_whole_numbers_is_accepted(release, successes, tm
     assert rows[0]["valid"] and rows[0]["grasp_index"] == 4
     assert "grasp_index 2.5 is not" in rows[1]["invalid_reason"]
     assert "grasp_index None is not" in rows[2]["invalid_reason"]
+
+
+def test_an_empty_method_name_is_refused(release, successes, tmp_path):
+    """The outcomes schema wants a name, and the report a row label."""
+    from graspdata.config import ConfigError
+
+    table = successes.slice(0, 2).select(SUCCESS_COLUMNS)
+    path = _write(table.append_column("method", pa.array(["", "cvae"])), tmp_path / "p.parquet")
+    with pytest.raises(PredictionsError, match="row 0 has an empty method name"):
+        graspdata.evaluate(path, release, tmp_path / "o")
+    with pytest.raises(ConfigError, match="methods"):
+        graspdata.evaluate(table, release, tmp_path / "o", methods=[""])
