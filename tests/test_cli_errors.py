@@ -121,6 +121,11 @@ def test_replay_of_a_grasp_a_release_does_not_hold_explains_why(built):
     text = " ".join(_one_line_error(_invoke("replay", release, failed)).split())
     assert f"no grasp '{failed}';" in text
     assert "failed trials are not released" in text and "trials of the workdir" in text
+    no_index = " ".join(_one_line_error(_invoke("replay", release, "mesh_round_can")).split())
+    assert "'mesh_round_can' is not a grasp id of the form <object_id>-<index>" in no_index
+    elsewhere = " ".join(_one_line_error(_invoke("replay", release, "nope-000001")).split())
+    assert "object 'nope' has no released grasps" in elsewhere
+    assert "failed trials" not in elsewhere  # not in the release at all: no workdir hint
 
 
 def test_replay_and_show_grasp_of_a_missing_workdir_say_so(tmp_path):

@@ -152,7 +152,7 @@ def _find_grasp(path: Path, grasp_id: str) -> GraspSource:
     when the folder does not exist or does not hold the grasp."""
     from graspdata.release import layout
     from graspdata.release.reader import open_release
-    from graspdata.release.replay import find_grasp
+    from graspdata.release.replay import find_grasp, object_id_of
 
     is_release = (path / layout.MANIFEST).is_file()
     if not is_release and not path.is_dir():
@@ -161,7 +161,10 @@ def _find_grasp(path: Path, grasp_id: str) -> GraspSource:
         return find_grasp(path, grasp_id)
     except KeyError as error:
         message = error_text(error)
-        if is_release and not open_release(path).includes_failures:
+        opened = open_release(path) if is_release else None
+        # the hint is for an object that is released, without this (failed) trial
+        released = opened is not None and object_id_of(grasp_id) in opened.manifest.experience_order
+        if opened is not None and released and not opened.includes_failures:
             message += (
                 "; this release holds successful grasps only: failed trials are not "
                 "released, they are in the trials of the workdir it was built from "

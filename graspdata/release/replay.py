@@ -82,11 +82,12 @@ def find_in_workdir(workdir: Path, grasp_id: str) -> GraspSource:
 
 def find_in_release(release: Path | Release, grasp_id: str) -> GraspSource:
     """Locate a grasp in a published release (its own meshes, hand and trial parameters)."""
+    object_id = object_id_of(grasp_id)  # "mug_00" is no grasp id, not an object ''
     opened = release if isinstance(release, Release) else open_release(release)
     record = opened.find_grasp(grasp_id)
     return GraspSource(
         record,
-        opened.object_dir(object_id_of(grasp_id)),
+        opened.object_dir(object_id),
         opened.trial_params_path.parent,
         hand_dir=opened.hand_dir,
     )
