@@ -16,6 +16,7 @@ norm is off by more than 1e-3 (within that it is normalised), an angle more than
 
 from __future__ import annotations
 
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -179,12 +180,35 @@ def _column(values: np.ndarray) -> pa.Array:
     return pa.array(values)
 
 
+def _array_table(arrays: dict[str, np.ndarray], path: Path) -> pa.Table:
+    """One column per array, each with one item per row (its first axis)."""
+    for name, values in arrays.items():
+        if values.ndim == 0:  # a string would become a list of its characters
+            raise PredictionsError(
+                f"{path}: {name} is a single value (shape ()), not one per row; give an array "
+                "with one item per grasp"
+            )
+        if values.ndim > 2:
+            raise PredictionsError(
+                f"{path}: {name} has shape {values.shape}; give one value (1-d) or one vector "
+                "(2-d) per grasp"
+            )
+    lengths = {name: len(values) for name, values in arrays.items()}
+    if len(set(lengths.values())) > 1:
+        listed = ", ".join(f"{name} {n}" for name, n in lengths.items())
+        raise PredictionsError(f"{path}: arrays of different lengths (rows): {listed}")
+    return pa.table({name: _column(values) for name, values in arrays.items()})
+
+
 def _npz_table(path: Path) -> pa.Table:
+    if not zipfile.is_zipfile(path):  # np.load would try it as a pickle, and say so
+        raise PredictionsError(f"{path}: not a .npz file (a zip archive of .npy arrays)")
     try:
         with np.load(path, allow_pickle=False) as data:
-            return pa.table({name: _column(data[name]) for name in data.files})
-    except (OSError, ValueError) as error:
+            arrays = {name: data[name] for name in data.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as error:
         raise PredictionsError(f"{path}: not a readable .npz ({error})") from None
+    return _array_table(arrays, path)
 
 
 def _h5_table(path: Path) -> pa.Table:
@@ -193,9 +217,10 @@ def _h5_table(path: Path) -> pa.Table:
     try:
         with h5py.File(path, "r") as file:
             names = [n for n in file if isinstance(file[n], h5py.Dataset)]
-            return pa.table({name: _column(np.asarray(file[name][()])) for name in names})
+            arrays = {name: np.asarray(file[name][()]) for name in names}
     except OSError as error:
         raise PredictionsError(f"{path}: not a readable HDF5 file ({error})") from None
+    return _array_table(arrays, path)
 
 
 def method_column(table: pa.Table, default: str, given: bool = False) -> list[str]:

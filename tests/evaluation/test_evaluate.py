@@ -519,3 +519,20 @@ def test_an_empty_method_name_is_refused(release, successes, tmp_path):
         graspdata.evaluate(path, release, tmp_path / "o")
     with pytest.raises(ConfigError, match="methods"):
         graspdata.evaluate(table, release, tmp_path / "o", methods=[""])
+
+
+def test_npz_files_that_are_not_one_row_per_grasp_are_named_clearly(tmp_path):
+    rows = {
+        "wrist_translation": np.zeros((2, 3)),
+        "wrist_quaternion_wxyz": np.tile([1.0, 0.0, 0.0, 0.0], (2, 1)),
+        "joint_angles": np.zeros((2, 20)),
+    }
+    np.savez(tmp_path / "scalar.npz", object_id=np.asarray("mesh_box"), **rows)
+    with pytest.raises(PredictionsError, match=r"object_id is a single value \(shape \(\)\)"):
+        read_predictions(tmp_path / "scalar.npz")
+    np.savez(tmp_path / "short.npz", object_id=np.asarray(["a", "b", "c"]), **rows)
+    with pytest.raises(PredictionsError, match="different lengths .rows.: object_id 3, wrist_t"):
+        read_predictions(tmp_path / "short.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip archive")
+    with pytest.raises(PredictionsError, match=r"junk.npz: not a .npz file \(a zip archive"):
+        read_predictions(tmp_path / "junk.npz")
