@@ -10,7 +10,7 @@ failure reasons; contacts per finger of the successes; and the **diversity** of 
 successful grasps as DexGraspNet measures it: per joint, the entropy (nats) of the
 histogram of the generated angles over 100 equal bins of the joint's range, then the
 mean over the hand's independent joints (``graspdata.sim.diversity.entropy_joints``;
-0: every success has the same θ; ln 100 = 4.6 at most).
+0: every success has the same θ; ln 100 = 4.6 at most; null, "–", without a success).
 """
 
 from __future__ import annotations
@@ -76,7 +76,12 @@ def summarize(
         successes = [r for r in mine if r["success"]]
         n_joints = len(joint_limits[0])
         theta = np.array([r["joint_angles"] for r in successes], dtype=np.float64)
-        entropies = joint_entropy(theta.reshape(len(successes), n_joints), *joint_limits)
+        # no success: no distribution to measure (0 would read "all alike"), so None
+        entropies = (
+            joint_entropy(theta.reshape(len(successes), n_joints), *joint_limits)
+            if successes
+            else None
+        )
         contacts = np.array(
             [r["contacts_per_finger"] for r in successes if r["contacts_per_finger"]]
         )
@@ -103,8 +108,12 @@ def summarize(
                 for i, f in enumerate(finger_names)
             },
             "diversity": {
-                "joint_entropy_nats_mean": mean_entropy(entropies, list(entropy_joints)),
-                "joint_entropy_nats": [round(e, 6) for e in entropies],
+                "joint_entropy_nats_mean": (
+                    None if entropies is None else mean_entropy(entropies, list(entropy_joints))
+                ),
+                "joint_entropy_nats": (
+                    None if entropies is None else [round(e, 6) for e in entropies]
+                ),
                 "mean_over_joints": list(entropy_joints),
                 "bins": ENTROPY_BINS,
             },
@@ -174,6 +183,14 @@ def render_report(summary: dict[str, Any]) -> str:
             for f, v in m["contacts_per_finger"].items()
         ]
         diversity = m["diversity"]
+        entropy = diversity["joint_entropy_nats_mean"]
+        entropy_text = (
+            "– (no successful grasp)"
+            if entropy is None
+            else f"{entropy:.3f} nats over {len(diversity['mean_over_joints'])} of the "
+            f"{len(diversity['joint_entropy_nats'])} joints ({diversity['bins']} bins per "
+            f"joint range, at most {math.log(diversity['bins']):.2f})"
+        )
         lines += [
             f"## {name}",
             "",
@@ -185,11 +202,7 @@ def render_report(summary: dict[str, Any]) -> str:
             "",
             markdown_table(["finger", "contacts (mean)", "touching (%)"], fingers),
             "",
-            f"Diversity of the successful grasps: mean joint-angle entropy "
-            f"{diversity['joint_entropy_nats_mean']:.3f} nats over "
-            f"{len(diversity['mean_over_joints'])} of the {len(diversity['joint_entropy_nats'])} "
-            f"joints ({diversity['bins']} bins per joint "
-            f"range, at most {math.log(diversity['bins']):.2f}).",
+            f"Diversity of the successful grasps: mean joint-angle entropy {entropy_text}.",
             "",
         ]
         if m["invalid_reasons"]:

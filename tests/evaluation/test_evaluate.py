@@ -536,3 +536,15 @@ def test_npz_files_that_are_not_one_row_per_grasp_are_named_clearly(tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip archive")
     with pytest.raises(PredictionsError, match=r"junk.npz: not a .npz file \(a zip archive"):
         read_predictions(tmp_path / "junk.npz")
+
+
+def test_diversity_without_a_success_is_undefined_not_zero(release, successes, tmp_path):
+    """0 nats would say every success has the same θ."""
+    table = successes.slice(0, 2).select(SUCCESS_COLUMNS)
+    table = table.set_column(0, "object_id", pa.array(["no_such_object"] * 2))
+    report = graspdata.evaluate(table, release, tmp_path / "o")
+    diversity = report.summary["methods"]["predictions"]["diversity"]
+    assert diversity["joint_entropy_nats_mean"] is None
+    assert diversity["joint_entropy_nats"] is None
+    text = (tmp_path / "o" / "report.md").read_text()
+    assert "mean joint-angle entropy – (no successful grasp)" in text
