@@ -4,8 +4,12 @@ Per method (a row of seed 000's Tables IV and V): **SR** (%) = successes / every
 given, invalid ones included (a model that emits an unusable grasp has failed it);
 **penetration depth** (cm) and **volume** (cm³, 0.5 cm voxels) = means over the grasps
 the trial settled (every valid grasp that closed; a pre-grasp collision or an invalid
-row has no settled grasp). The same per object set (the object table's ``source``:
-``ycb-like`` seen, ``egad-like`` unseen, or whatever the objects carry) and per object;
+row has no settled grasp); **generated depth** (cm) = the mean, over the valid grasps, of
+the depth of the generated pose as given, before the back-off and the trial (a generator
+whose hands go into the object is seen here: the trial's approach stops at first contact
+and closing pushes the object away, so the settled depth hides it). The same per object
+set (the object table's ``source``: ``ycb-like`` seen, ``egad-like`` unseen, or whatever
+the objects carry) and per object;
 failure reasons; contacts per finger of the successes; and the **diversity** of the
 successful grasps as DexGraspNet measures it: per joint, the entropy (nats) of the
 histogram of the generated angles over 100 equal bins of the joint's range, then the
@@ -42,6 +46,8 @@ def _metrics(rows: list[dict[str, Any]]) -> dict[str, Any]:
     settled = [r for r in rows if r["settled_joint_angles"] is not None]
     depth = _mean([r["penetration_depth_m"] for r in settled])
     volume = _mean([r["penetration_volume_m3"] for r in settled])
+    generated = _mean([r["generated_penetration_depth_m"] for r in rows if r["valid"]])
+    generated_volume = _mean([r["generated_penetration_volume_m3"] for r in rows if r["valid"]])
     n_success = sum(r["success"] for r in rows)
     return {
         "n_grasps": len(rows),
@@ -50,6 +56,10 @@ def _metrics(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "success_rate": n_success / len(rows) if rows else None,
         "penetration_depth_cm": None if depth is None else 100 * depth,
         "penetration_volume_cm3": None if volume is None else 1e6 * volume,
+        "generated_penetration_depth_cm": None if generated is None else 100 * generated,
+        "generated_penetration_volume_cm3": (
+            None if generated_volume is None else 1e6 * generated_volume
+        ),
     }
 
 
@@ -131,6 +141,7 @@ def _table_rows(metrics: dict[str, dict[str, Any]]) -> list[tuple[Any, ...]]:
             name,
             m["penetration_depth_cm"],
             m["penetration_volume_cm3"],
+            m["generated_penetration_depth_cm"],
             _percent(m["success_rate"]),
             m["n_grasps"],
         )
@@ -138,7 +149,14 @@ def _table_rows(metrics: dict[str, dict[str, Any]]) -> list[tuple[Any, ...]]:
     ]
 
 
-HEADER = ["method", "depth (cm) ↓", "volume (cm³) ↓", "SR (%) ↑", "grasps"]
+HEADER = [
+    "method",
+    "depth (cm) ↓",
+    "volume (cm³) ↓",
+    "generated depth (cm) ↓",
+    "SR (%) ↑",
+    "grasps",
+]
 
 
 def methods_table(summary: dict[str, Any]) -> str:
@@ -154,7 +172,8 @@ def render_report(summary: dict[str, Any]) -> str:
         "",
         "Seed 000's protocol (§V-C): approach and close, gravity, shake; the source's "
         "meshes, hand and trial parameters. SR counts every grasp given; depth and volume "
-        "are means over the grasps that settled. The derived pre-grasp and the metric "
+        "are means over the grasps that settled, generated depth over the valid grasps as "
+        "given (before the back-off and the trial). The derived pre-grasp and the metric "
         "definitions: `graspdata/evaluation/pregrasp.py`, `graspdata/evaluation/report.py`.",
         "",
         "## All objects",

@@ -2,7 +2,8 @@
 
 Each task builds the object's scene once (``graspdata.sim.object_trials.ObjectTrials``,
 the simulate stage's own code), derives each grasp's trial input
-(``graspdata.evaluation.pregrasp``), runs the trial, measures penetration and writes its
+(``graspdata.evaluation.pregrasp``), runs the trial, measures penetration (of the settled
+grasp, and of the generated pose as given) and writes its
 rows, through ``trial_row``, to ``OUT/shards/<method>/<object_id>.parquet`` with a cache
 key (the grasps, the source, the trial parameters, the hand, MuJoCo and the derivation
 rule). A rerun with the same inputs reuses every shard, so an interrupted evaluation
@@ -43,7 +44,7 @@ from graspdata.sim.stage import SIM_STAGE_VERSION
 from graspdata.tasks import run_tasks
 from graspdata.workdir import CACHE_KEY_METADATA, read_cache_key
 
-EVALUATION_VERSION = 1
+EVALUATION_VERSION = 2  # 2: the generated pose's own penetration
 OUTCOMES = "outcomes.parquet"
 SHARDS_DIR = "shards"
 OUTCOME_SCHEMA = "evaluation-outcomes"
@@ -141,7 +142,16 @@ def evaluate_object(job: ObjectEvaluationJob) -> ObjectEvaluation:
         result = trials.run(candidate)
         penetration = trials.penetration(result) if job.penetration else None
         record = trial_row(candidate, result, hand, params_hash, penetration)
-        rows.append(outcome_row(request, record))
+        row = outcome_row(request, record)
+        if job.penetration:  # the model's own pose, before the back-off: what it generated
+            row["generated_penetration_depth_m"], row["generated_penetration_volume_m3"] = (
+                trials.penetration_at(
+                    request.wrist_translation_m,
+                    request.wrist_quaternion_wxyz,
+                    request.joint_angles_rad,
+                )
+            )
+        rows.append(row)
     schema = arrow_schema(OUTCOME_SCHEMA)
     table = pa.Table.from_pylist(rows, schema=schema)
     table = table.replace_schema_metadata({CACHE_KEY_METADATA: job.key.encode()})

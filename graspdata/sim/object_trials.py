@@ -146,12 +146,18 @@ class ObjectTrials:
         """(depth m, volume m3) of the settled grasp; None when there is none."""
         if result.settled_wrist_pos_m is None:
             return None
+        return self.penetration_at(
+            result.settled_wrist_pos_m, result.settled_wrist_quat_wxyz, result.settled_theta_rad
+        )
+
+    def penetration_at(
+        self,
+        wrist_pos_m: tuple[float, ...],
+        wrist_quat_wxyz: tuple[float, ...],
+        theta_rad: tuple[float, ...],
+    ) -> tuple[float, float]:
+        """(depth m, volume m3) of the hand at any pose (the evaluation's generated grasp)."""
         measured = grasp_penetration(
-            self.scene,
-            self.target,
-            result.settled_wrist_pos_m,
-            result.settled_wrist_quat_wxyz,
-            result.settled_theta_rad,
-            self._scratch,
+            self.scene, self.target, wrist_pos_m, wrist_quat_wxyz, theta_rad, self._scratch
         )
         return float(measured.depth_m), float(measured.volume_m3)

@@ -50,6 +50,7 @@ def test_the_releases_own_successes_succeed_again(release, successes, tmp_path):
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())["methods"]["own"]
     assert summary["n_success"] == round(rate * successes.num_rows)
     assert summary["penetration_depth_cm"] is not None and summary["penetration_depth_cm"] >= 0
+    assert summary["generated_penetration_depth_cm"] >= 0
     assert 0 < summary["diversity"]["joint_entropy_nats_mean"] <= math.log(100)
     assert "| own |" in (tmp_path / "out" / "report.md").read_text()
 
@@ -548,3 +549,27 @@ def test_diversity_without_a_success_is_undefined_not_zero(release, successes, t
     assert diversity["joint_entropy_nats"] is None
     text = (tmp_path / "o" / "report.md").read_text()
     assert "mean joint-angle entropy – (no successful grasp)" in text
+
+
+def test_a_generated_pose_inside_the_object_shows_in_the_generated_depth(
+    release, successes, tmp_path
+):
+    """The trial's approach stops at first contact, so only the pose as given shows it."""
+    from graspdata.rotations import rotate
+
+    hand = load_hand_spec(open_release(release).hand_dir)
+    base = successes.slice(0, 4).select(SUCCESS_COLUMNS)
+    quats = base.column("wrist_quaternion_wxyz").to_pylist()
+    moved = [
+        (np.asarray(t) + 0.03 * rotate(np.asarray(q), np.asarray(hand.approach_axis))).tolist()
+        for t, q in zip(base.column("wrist_translation").to_pylist(), quats, strict=True)
+    ]
+    deep = _with_column(base, "wrist_translation", moved)
+    report = graspdata.evaluate([base, deep], release, tmp_path / "o", methods=["as", "deep"])
+    generated = {
+        m: report.summary["methods"][m]["generated_penetration_depth_cm"] for m in ("as", "deep")
+    }
+    assert generated["deep"] > generated["as"] + 0.5, generated  # 3 cm into it: well inside
+    rows = pq.read_table(report.outcomes_path).to_pylist()
+    assert all(r["generated_penetration_depth_m"] is not None for r in rows)
+    assert "generated depth (cm)" in (tmp_path / "o" / "report.md").read_text()
