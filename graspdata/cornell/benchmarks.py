@@ -37,6 +37,7 @@ from graspdata.cornell.benchmark_manifest import (
     parse_benchmark_manifest,
 )
 from graspdata.cornell.reader import CornellSource, ObjectLabel, read_rectangles
+from graspdata.release.integrity import PARQUET_WRITE, read_parquet
 from graspdata.schemas import arrow_schema
 from graspdata.stage import StageInputError
 
@@ -596,7 +597,7 @@ def write_benchmark(
     if problems:  # a bug here, not bad input: never write a manifest readers refuse
         raise BenchmarkError(f"{target}: the manifest breaks its model: {problems[0]}")
     with atomic_dir(target) as staging:
-        pq.write_table(task_table(result, source), staging / TASK_TABLE)
+        pq.write_table(task_table(result, source), staging / TASK_TABLE, **PARQUET_WRITE)
         write_json_atomic(staging / MANIFEST, facts)
     return target
 
@@ -606,7 +607,10 @@ def read_task_table(benchmark_dir: Path) -> pa.Table:
     path = Path(benchmark_dir) / TASK_TABLE
     if not path.is_file():
         raise BenchmarkError(f"{path}: no task table (run 'graspdata cornell build' first)")
-    table = pq.read_table(path)
+    try:
+        table = read_parquet(path)
+    except (pa.ArrowException, OSError) as error:
+        raise BenchmarkError(f"{path}: not a readable Parquet table ({error})") from None
     if not table.schema.equals(TASK_TABLE_SCHEMA, check_metadata=False):
         raise BenchmarkError(f"{path}: schema {table.schema} is not a Cornell task table")
     return table

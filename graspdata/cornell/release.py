@@ -43,7 +43,8 @@ from graspdata.release.manifest_model import (
 from graspdata.release.publish import BuiltRelease
 
 KIND = "cornell-benchmarks"
-FORMAT_VERSION = "1.0.0"
+# 1.1.0: the task tables carry Parquet page checksums (graspdata.release.integrity).
+FORMAT_VERSION = "1.1.0"
 MANIFEST_SCHEMA = "cornell-manifest"
 BENCHMARKS_DIR = "benchmarks"
 DATA_CARD = "data_card.md"

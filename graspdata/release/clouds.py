@@ -7,7 +7,8 @@ object made the per-file overhead of Zarr ten times the cost of the data), while
 experience's cloud is still a single ~1 ms chunk read. Row ``i`` is experience ``i``;
 ``object_row[i]`` is the object's row in ``objects.parquet`` and the root attribute
 ``object_ids`` names it. Chunks are Blosc (zstd, byte shuffle), the fastest reading
-codec measured here. Zarr writes no timestamps, so the same clouds give the same bytes.
+codec measured here, then a crc32c checksum (``graspdata.release.integrity``). Zarr
+writes no timestamps, so the same clouds give the same bytes.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import zarr
-from zarr.codecs import BloscCodec
 
+from graspdata.release.integrity import zarr_chunk_codecs
 from graspdata.release.layout import CLOUD_NORMALS, CLOUD_OBJECT_ROW, CLOUD_POINTS, OBJECTS_TABLE
 
 # Experiences per chunk of points and normals (the stream's read window).
@@ -28,11 +29,6 @@ CLOUD_CHUNK_OBJECTS = 32
 def cloud_chunk_shape(n_objects: int, n_points: int) -> tuple[int, int, int]:
     """Chunk shape of ``points`` and ``normals`` for ``n_objects`` clouds of ``n_points``."""
     return (min(CLOUD_CHUNK_OBJECTS, max(n_objects, 1)), n_points, 3)
-
-
-def chunk_codec() -> BloscCodec:
-    """The chunk codec of every Zarr array a release writes (Blosc zstd, byte shuffle)."""
-    return BloscCodec(cname="zstd", clevel=3, shuffle="shuffle")
 
 
 def write_clouds(
@@ -66,7 +62,7 @@ def write_clouds(
             shape=shape,
             chunks=cloud_chunk_shape(len(clouds), n_points),
             dtype="float32",
-            compressors=chunk_codec(),
+            compressors=zarr_chunk_codecs(),
             attributes={"frame": "object (origin at the centre of mass)", "unit": unit},
         )
         for start in range(0, len(clouds), CLOUD_CHUNK_OBJECTS):  # whole chunks, no rewrites

@@ -27,6 +27,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.layout import SPLITS, grasp_part_name
 
 # Unique per row: a dictionary would only grow the file.
@@ -51,7 +52,7 @@ def parquet_options(schema: pa.Schema) -> dict[str, Any]:
         elif pa.types.is_string(leaf) and field.name not in _NO_DICTIONARY_STRINGS:
             dictionary.append(field.name)
     return {
-        "compression": "zstd",
+        **PARQUET_WRITE,
         "use_dictionary": dictionary,
         "use_byte_stream_split": byte_stream_split,
         "write_statistics": True,

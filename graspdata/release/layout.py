@@ -14,8 +14,10 @@ from pathlib import Path
 # 3.0.0: the manifest names its kind ("kind": "grasps"); the files are unchanged.
 # 3.1.0: objects.parquet gains hull_gap_m; the label audit gains its hold test. A reader
 # of 3.0 files reads them (a 3.0 checker, which wants the exact columns, does not).
+# 3.2.0: Parquet pages carry CRC32 page checksums and Zarr chunks a crc32c codec
+# (graspdata.release.integrity); readers of 3.1 read them, and read 3.1 files.
 KIND = "grasps"
-FORMAT_VERSION = "3.1.0"
+FORMAT_VERSION = "3.2.0"
 
 # Where releases and data card copies go unless told: folders of the current directory.
 DEFAULT_RELEASES_DIR = Path("releases")

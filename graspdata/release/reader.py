@@ -34,11 +34,21 @@ import pyarrow.parquet as pq
 from graspdata.atomic import sha256_bytes
 from graspdata.release import layout
 from graspdata.release.clouds import read_cloud
+from graspdata.release.integrity import PARQUET_READ, read_parquet
 from graspdata.release.nulls import first_null_item, part_null_item
 from graspdata.release.paths import listed_file_problem, manifest_paths, path_problem
 
 if TYPE_CHECKING:
     from graspdata.release.manifest_model import GraspManifest
+
+
+def unreadable_chunk(where: Path, object_id: str, error: BaseException) -> str:
+    """What to tell a reader whose Parquet page or Zarr chunk fails to decode or its
+    checksum (``graspdata.release.integrity``): the file, the object and the way out."""
+    return (
+        f"{where}: data of {object_id} cannot be read ({type(error).__name__}: {error}); the "
+        "file is damaged: run 'graspdata check' on the release and copy it again"
+    )
 
 
 class ReleaseFormatError(ValueError):
@@ -62,7 +72,11 @@ class Experience:
 
     @functools.cached_property
     def _cloud(self) -> tuple[np.ndarray, np.ndarray]:
-        points, normals = read_cloud(self.release.root / layout.CLOUDS, self.index)
+        where = self.release.root / layout.CLOUDS
+        try:
+            points, normals = read_cloud(where, self.index)
+        except (OSError, RuntimeError, ValueError) as error:
+            raise ReleaseFormatError(unreadable_chunk(where, self.object_id, error)) from None
         points.flags.writeable = normals.flags.writeable = False  # shared: copy to change
         return points, normals
 
@@ -197,7 +211,10 @@ class Release:
     def parquet_file(self, relpath: str) -> pq.ParquetFile:
         """A grasp part file (opened per call; the stream keeps its own handles)."""
         return pq.ParquetFile(
-            self.root / relpath, memory_map=False, metadata=self.parquet_footer(relpath)
+            self.root / relpath,
+            memory_map=False,
+            metadata=self.parquet_footer(relpath),
+            **PARQUET_READ,
         )
 
     def parquet_footer(self, relpath: str) -> pq.FileMetaData:
@@ -295,7 +312,7 @@ def read_manifest(root: Path) -> tuple[GraspManifest, bytes]:
 
 def _read_table(path: Path) -> pa.Table:
     try:
-        return pq.read_table(path)
+        return read_parquet(path)
     except (pa.ArrowException, OSError) as error:
         raise ReleaseFormatError(f"{path}: not a readable Parquet table ({error})") from None
 

@@ -28,6 +28,7 @@ from graspdata.release.assets import copy_hand_files, copy_object_files
 from graspdata.release.clouds import write_clouds
 from graspdata.release.datacard import CardFacts, render_data_card, write_plots
 from graspdata.release.grasp_files import GraspPartWriter
+from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.manifest import software_versions
 from graspdata.release.plan import ReleasePlan
 from graspdata.release.publish import (
@@ -247,7 +248,7 @@ def _build(root: Path, plan: ReleasePlan) -> BuiltRelease:
     parts, outputs = _write_grasps(root, plan, stats)
     rows = _object_rows(plan, outputs)
     table = pa.Table.from_pylist(rows, schema=arrow_schema(layout.OBJECTS_SCHEMA))
-    pq.write_table(table, root / layout.OBJECTS_TABLE, compression="zstd")
+    pq.write_table(table, root / layout.OBJECTS_TABLE, **PARQUET_WRITE)
     clouds = _copy_object_assets(root, plan)
     points_per_cloud = write_clouds(
         root / layout.CLOUDS, plan.experience_order, range(len(clouds)), clouds

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import torch
 import zarr
@@ -33,7 +34,7 @@ import zarr
 from graspdata.release import layout
 from graspdata.release.clouds import CLOUD_CHUNK_OBJECTS
 from graspdata.release.nulls import NullItemError
-from graspdata.release.reader import Experience, Release, ReleaseFormatError
+from graspdata.release.reader import Experience, Release, ReleaseFormatError, unreadable_chunk
 from graspdata.stream.columns import GraspArrays, read_split_row_groups
 from graspdata.transforms import Augmentation
 
@@ -78,7 +79,12 @@ class ExperienceReader:
                 root = zarr.open_group(self.release.root / layout.CLOUDS, mode="r")
                 self._points = root[layout.CLOUD_POINTS]
             start = index - index % CLOUD_WINDOW
-            window = np.asarray(self._points[start : start + CLOUD_WINDOW])
+            try:
+                window = np.asarray(self._points[start : start + CLOUD_WINDOW])
+            except (OSError, RuntimeError, ValueError) as error:
+                where = self.release.root / layout.CLOUDS
+                object_id = self.release.experiences()[index].object_id
+                raise ReleaseFormatError(unreadable_chunk(where, object_id, error)) from None
             self._window = (start, window)
         return window[index - start]
 
@@ -104,6 +110,10 @@ class ExperienceReader:
                 )
             except NullItemError as error:
                 raise ReleaseFormatError(f"{self.release.root / relpath}: {error}") from None
+            except (OSError, pa.ArrowException) as error:
+                object_ids = ", ".join(experiences[p].object_id for p in positions)
+                where = self.release.root / relpath
+                raise ReleaseFormatError(unreadable_chunk(where, object_ids, error)) from None
             arrays.update(zip(positions, read, strict=True))
         loaded = []
         for position, experience in enumerate(experiences):

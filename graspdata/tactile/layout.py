@@ -20,7 +20,8 @@ from graspdata.release.layout import PLOTS_DIR as PLOTS_DIR
 # A manifest's ``kind``; ``graspdata check`` dispatches on it.
 KIND = "visual-tactile"
 # Bump the major version when a reader of the previous layout would misread a release.
-FORMAT_VERSION = "1.0.0"
+# 1.1.0: Parquet page checksums and crc32c Zarr chunks (graspdata.release.integrity).
+FORMAT_VERSION = "1.1.0"
 
 TRIALS_TABLE = "trials.parquet"
 TRIALS_ZARR = "trials.zarr"

@@ -38,7 +38,7 @@ import zarr
 from graspdata.atomic import sha256_json, write_json_atomic
 from graspdata.hands import HandSpec
 from graspdata.release.assets import copy_hand_files, copy_object_files
-from graspdata.release.clouds import chunk_codec
+from graspdata.release.integrity import PARQUET_WRITE, zarr_chunk_codecs
 from graspdata.release.layout import release_dir
 from graspdata.release.manifest import software_versions
 from graspdata.release.publish import BuiltRelease, ReleaseError, publish_release
@@ -153,7 +153,7 @@ def _write_zarr(
                     shape=(n_trials, *item),
                     chunks=(1, *item),
                     dtype=dtype,
-                    compressors=chunk_codec(),
+                    compressors=zarr_chunk_codecs(),
                     attributes={"axes": ["trial", *axes], "unit": unit},
                 )
             time_s = root.create_array(
@@ -264,7 +264,7 @@ def _build(
 ) -> BuiltRelease:
     tables = [read_shard_table(job) for job in jobs]
     table = _split_rows(tables, jobs, settings)
-    pq.write_table(table, root / layout.TRIALS_TABLE, compression="zstd")
+    pq.write_table(table, root / layout.TRIALS_TABLE, **PARQUET_WRITE)
     taxels = taxel_layout(settings.hand)
     names = {
         "taxel_names": list(taxels.names),

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
+from graspdata.release.integrity import read_parquet
 from graspdata.tactile import layout
 from graspdata.tactile.stream import TactileReleaseError, read_tactile_manifest, read_trial
 
@@ -38,7 +38,7 @@ def find_trial(releases: list[Path], trial_id: str) -> tuple[Path, dict[str, Any
     """The last release (in the given order) holding ``trial_id``, and the trial's row."""
     for release in reversed(releases):
         manifest = read_tactile_manifest(release)
-        table = pq.read_table(release / manifest.layout.trials)
+        table = read_parquet(release / manifest.layout.trials)
         hits = table.filter(pc.equal(table.column("trial_id"), trial_id))
         if hits.num_rows:
             return release, hits.to_pylist()[0]

@@ -23,9 +23,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
 from PIL import Image
 
+from graspdata.release.integrity import read_parquet
 from graspdata.tactile import layout
 from graspdata.tactile.stream import read_tactile_manifest, read_trial
 
@@ -53,7 +53,7 @@ def export_tsinghua(release: Path, out_dir: Path, split: str | None = None) -> l
     if split is not None and split not in layout.SPLITS:
         raise ValueError(f"split must be one of {layout.SPLITS}, got {split!r}")
     manifest = read_tactile_manifest(release)
-    table = pq.read_table(release / manifest.layout.trials).to_pylist()
+    table = read_parquet(release / manifest.layout.trials).to_pylist()
     where = release / manifest.layout.arrays
     arrays = zarr.open_group(where, mode="r")
     time_s = np.asarray(arrays[layout.TIME_ARRAY][:])

@@ -39,7 +39,7 @@ def test_the_stage_publishes_a_release_that_passes_every_check(workdir):
     assert [c["name"] for c in report.to_json()["checks"]] == names
     assert {c["status"] for c in report.to_json()["checks"]} == {"passed"}
     manifest = load_manifest(root)
-    assert (manifest["kind"], manifest["format_version"]) == ("cornell-benchmarks", "1.0.0")
+    assert (manifest["kind"], manifest["format_version"]) == ("cornell-benchmarks", "1.1.0")
     for name in manifest["benchmarks"]:
         for file in ("tasks.parquet", "manifest.json"):
             published = (root / "benchmarks" / name / file).read_bytes()

@@ -13,11 +13,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+import torch
 from torch.utils.data import DataLoader
 
 import graspdata
 from graspdata.atomic import sha256_file
-from graspdata.stream import ReleaseFormatError, collate_grasps, open_release
+from graspdata.stream import ExperienceStream, ReleaseFormatError, collate_grasps, open_release
 
 
 @pytest.fixture
@@ -138,6 +139,36 @@ def test_hashes_are_verified_on_request(copy):
     open_release(copy)  # sizes only: not noticed
     with pytest.raises(ReleaseFormatError, match="sha256"):
         open_release(copy, verify_hashes=True)
+
+
+def _flip_bit(path: Path, position: int | None = None) -> None:
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2 if position is None else position] ^= 0x01  # the size stays
+    path.write_bytes(bytes(data))
+
+
+def test_a_damaged_page_fails_its_read_by_its_checksum_naming_the_file(copy):
+    part = copy / "grasps" / "part-00000.parquet"
+    row_group = pq.read_metadata(part).row_group(0)
+    names = [row_group.column(i).path_in_schema for i in range(row_group.num_columns)]
+    column = row_group.column(names.index("wrist_translation.list.element"))
+    _flip_bit(part, column.data_page_offset + column.total_compressed_size // 2)
+    with pytest.raises(ReleaseFormatError, match=r"part-00000.parquet: data of .* cannot be read"):
+        list(ExperienceStream(copy, batch_size=64, shuffle=False))
+
+
+def test_a_damaged_cloud_chunk_fails_its_read_by_its_checksum(copy):
+    chunk = next(
+        p
+        for p in sorted((copy / "clouds.zarr" / "points").rglob("*"))
+        if p.is_file() and p.name != "zarr.json"
+    )
+    _flip_bit(chunk)
+    experience = open_release(copy).experiences()[0]
+    with pytest.raises(ReleaseFormatError, match=r"clouds.zarr: data of .* damaged"):
+        _ = experience.points
+    with pytest.raises(ReleaseFormatError, match=r"clouds.zarr: data of .* damaged"):
+        list(ExperienceStream(copy, batch_size=64, clouds="per_sample"))
 
 
 def test_experience_dataset_is_map_style_and_shares_one_cloud(release):

@@ -16,6 +16,7 @@ from torch.utils.data import DataLoader
 
 from graspdata.stream import (
     ExperienceStream,
+    ReleaseFormatError,
     StreamLoader,
     collate_grasps,
     collate_grasps_stacked_clouds,
@@ -369,7 +370,7 @@ def test_fresh_workers_stop_when_a_worker_fails(release_path, tmp_path):
     for _ in range(2):
         try:
             list(loader)
-        except OSError as error:
+        except ReleaseFormatError as error:
             errors.append(error)  # held, as a trainer's handler may hold it
         assert [c for c in multiprocessing.active_children() if c not in before] == []
     assert len(errors) == 2
