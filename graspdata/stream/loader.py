@@ -153,6 +153,8 @@ class StreamLoader(DataLoader):
                 for batch in item if isinstance(item, PackedBatches | list) else (item,):
                     self.samples_consumed += len(batch["experience"])
                     yield batch
+            if self.stream._changes == self._changes_seen:
+                self.stream.resume_done()
             if channel is not None and not self.persistent_workers:
                 channel.recycle()  # every worker finished: its arena serves the next
                 if self._channel is channel:

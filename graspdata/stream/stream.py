@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -69,7 +70,11 @@ _CONFIG_KEYS = (
     "drop_last",
     "rank",
     "world_size",
+    "clouds",
+    "augmentation",
 )
+# Keys added after states were first saved: a state without them still loads.
+_ADDED_CONFIG_KEYS = frozenset({"clouds", "augmentation"})
 
 
 def _distributed_rank() -> tuple[int, int]:
@@ -249,6 +254,8 @@ class ExperienceStream(IterableDataset):
             "drop_last": self.drop_last,
             "rank": self.rank,
             "world_size": self.world_size,
+            "clouds": self.clouds,
+            "augmentation": None if self.augmentation is None else asdict(self.augmentation),
             "epoch": self.epoch,
             "samples_consumed": consumed,
         }
@@ -258,7 +265,11 @@ class ExperienceStream(IterableDataset):
         if state.get("format") != STATE_FORMAT:
             raise ValueError(f"not a stream state of format {STATE_FORMAT}: {state.get('format')}")
         current = self.state_dict(samples_consumed=self._skip)
-        differing = [key for key in _CONFIG_KEYS if state[key] != current[key]]
+        missing = [k for k in (*_CONFIG_KEYS, "epoch", "samples_consumed") if k not in state]
+        missing = [k for k in missing if k not in _ADDED_CONFIG_KEYS]
+        if missing:
+            raise ValueError(f"stream state lacks {', '.join(missing)}: not a saved stream state")
+        differing = [k for k in _CONFIG_KEYS if k in state and state[k] != current[k]]
         if differing:
             shown = ", ".join(f"{k}: saved {state[k]!r}, now {current[k]!r}" for k in differing)
             raise ValueError(f"stream state does not match this stream ({shown})")
@@ -279,6 +290,7 @@ class ExperienceStream(IterableDataset):
         if info is not None:
             _share_decode_threads(num_workers)
         self._consumed = self._skip
+        changes = self._changes
         if info is not None and self._transfer is not None and self.batch_size is not None:
             self._transfer.start_epoch(worker)
             yield from self._packed(
@@ -294,6 +306,14 @@ class ExperienceStream(IterableDataset):
             for sample in split_batch(batch_to_torch(arrays)):
                 self._consumed += 1
                 yield sample
+        if info is None and self._changes == changes:  # no set_epoch etc. meanwhile
+            self.resume_done()
+
+    def resume_done(self) -> None:
+        """An iteration ran to its end: a resume point served that one iteration, and the
+        next starts the epoch from its beginning (``state_dict`` still says how far this
+        one got)."""
+        self._skip = 0
 
     def _packed(self, partition: Partition, channel: TransferChannel) -> Iterator[PackedBatches]:
         """This worker's turns, each turn's batches packed in a slot for one transfer."""

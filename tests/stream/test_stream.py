@@ -189,6 +189,9 @@ def test_resume_mid_epoch_continues_after_the_consumed_samples(release, workers,
     rest = ids_of(resumed)
     assert consumed + rest == full
     assert resumed.state_dict()["samples_consumed"] == len(full)
+    # the resume point served that pass alone: the next one is the whole epoch again
+    assert ids_of(resumed) == full
+    assert len(resumed) == -(-len(full) // 7)
 
 
 def test_per_sample_resume_from_the_stream_itself(release):
@@ -201,6 +204,7 @@ def test_per_sample_resume_from_the_stream_itself(release):
     fresh.load_state_dict(state)
     assert len(fresh) == len(full) - 33
     assert head + [s["grasp_id"] for s in fresh] == full
+    assert [s["grasp_id"] for s in fresh] == full
 
 
 def test_a_state_of_another_configuration_is_refused(release):
@@ -210,11 +214,16 @@ def test_a_state_of_another_configuration_is_refused(release):
         ExperienceStream(release, batch_size=4, seed=1),
         ExperienceStream(release, "val", batch_size=8, seed=1),
         ExperienceStream(release, batch_size=8, seed=1, rank=1, world_size=2),
+        ExperienceStream(release, batch_size=8, seed=1, augmentation=Augmentation()),
+        ExperienceStream(release, batch_size=8, seed=1, clouds="per_sample"),
     ):
         with pytest.raises(ValueError, match="does not match"):
             other.load_state_dict(state)
     with pytest.raises(ValueError, match="format"):
         ExperienceStream(release).load_state_dict({"format": "other"})
+    del state["drop_last"]
+    with pytest.raises(ValueError, match="lacks drop_last"):
+        ExperienceStream(release, batch_size=8, seed=1).load_state_dict(state)
 
 
 def test_selected_experiences_keep_their_own_order(release):
