@@ -153,6 +153,13 @@ def _selected_rows(table: pa.Table, split: str | None, only_successful: bool) ->
     return rows
 
 
+def w_nonnegative(quaternions_wxyz: np.ndarray) -> np.ndarray:
+    """q and -q are one rotation: every sample's comes with w >= 0, as the sampler writes
+    them and the rotation augmentation returns them. A settled pose is MuJoCo's, whose
+    sign is free (about 2 % of the quickstart's have w < 0 in the files)."""
+    return np.where(quaternions_wxyz[:, :1] < 0, -quaternions_wxyz, quaternions_wxyz)
+
+
 def grasp_arrays(
     table: pa.Table, split: str | None, only_successful: bool, n_joints: int
 ) -> GraspArrays:
@@ -166,7 +173,9 @@ def grasp_arrays(
     return GraspArrays(
         grasp_id=widen_ascii(ascii_strings(table.column("grasp_id"))[rows]),
         wrist_translation=fixed_width_floats(table.column("wrist_translation"), 3)[rows],
-        wrist_quaternion_wxyz=fixed_width_floats(table.column("wrist_quaternion_wxyz"), 4)[rows],
+        wrist_quaternion_wxyz=w_nonnegative(
+            fixed_width_floats(table.column("wrist_quaternion_wxyz"), 4)[rows]
+        ),
         joint_angles=list_floats(table.column("joint_angles"), n_joints, "joint_angles")[rows],
         success=table.column("success").to_numpy()[rows],
     )

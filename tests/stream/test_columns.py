@@ -9,7 +9,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from graspdata.stream.columns import read_grasp_arrays, row_group_holds_only, widen_ascii
+from graspdata.stream.columns import (
+    read_grasp_arrays,
+    row_group_holds_only,
+    w_nonnegative,
+    widen_ascii,
+)
 
 N_JOINTS = 3
 
@@ -85,3 +90,10 @@ def test_widening_ascii_equals_numpy_decoding(values):
 def test_non_ascii_bytes_are_decoded_as_utf8():
     array = np.array(["é-1".encode()], dtype="S4")
     assert widen_ascii(array).tolist() == ["é-1"]
+
+
+def test_samples_come_with_w_nonnegative_as_the_sampler_and_the_rotation_give_them():
+    quaternions = np.array([[-0.5, 0.5, -0.5, 0.5], [0.6, 0.0, 0.8, 0.0]], dtype=np.float32)
+    canonical = w_nonnegative(quaternions)
+    assert canonical.dtype == np.float32
+    assert np.array_equal(canonical, np.array([[0.5, -0.5, 0.5, -0.5], quaternions[1]], np.float32))

@@ -86,7 +86,10 @@ def test_samples_hold_the_release_values(release):
         row = by_id[sample["grasp_id"]]
         assert row["split"] == "test"
         for name in FIELDS:
-            assert np.allclose(sample[name].numpy(), row[name])
+            value = np.asarray(row[name])
+            if name == "wrist_quaternion_wxyz" and value[0] < 0:
+                value = -value  # the same rotation, in the w >= 0 hemisphere samples use
+            assert np.allclose(sample[name].numpy(), value)
         assert sample["points"].shape == (release.points_per_cloud, 3)
         assert np.array_equal(sample["points"].numpy(), experience.points)
         assert sample["experience"] == 2 and sample["object_id"] == experience.object_id
