@@ -4,7 +4,8 @@ For CL libraries that want map-style datasets per experience (Avalanche's
 ``benchmark_from_datasets`` wraps any ``__getitem__``/``__len__`` dataset). Item ``i``
 is the ``i``-th selected grasp of the split in release order (``candidate_index``
 order), as the same sample dict the stream yields; every item's ``points`` is the one
-cloud tensor of the experience, so ``collate_grasps`` sends it once per batch. The
+cloud tensor of the experience, so ``collate_grasps`` sends it once per batch (so
+copy ``points`` before changing it in place; the other tensors are the item's own). The
 data is read on first access in each process, so the dataset pickles small for
 DataLoader workers.
 """
@@ -55,10 +56,11 @@ class ExperienceDataset(Dataset):
             raise IndexError(f"index {index} outside {self._length} samples")
         batch = self._load()
         return {
-            "points": batch["points"][0],
-            "wrist_translation": batch["wrist_translation"][index],
-            "wrist_quaternion_wxyz": batch["wrist_quaternion_wxyz"][index],
-            "joint_angles": batch["joint_angles"][index],
+            "points": batch["points"][0],  # shared by every item: copy before changing it
+            # a grasp's own values are copies: an in-place change stays in that item
+            "wrist_translation": batch["wrist_translation"][index].clone(),
+            "wrist_quaternion_wxyz": batch["wrist_quaternion_wxyz"][index].clone(),
+            "joint_angles": batch["joint_angles"][index].clone(),
             "success": bool(batch["success"][index]),
             "grasp_id": str(batch["grasp_id"][index]),
             "object_id": self.experience.object_id,

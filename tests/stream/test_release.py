@@ -184,6 +184,9 @@ def test_experience_dataset_is_map_style_and_shares_one_cloud(release):
     assert np.allclose(item["joint_angles"].numpy(), table.column("joint_angles")[val[-1]].as_py())
     assert item["experience"] == 1 and item["object_id"] == experience.object_id
     assert np.array_equal(item["points"].numpy(), experience.points)
+    kept = item["wrist_translation"].clone()
+    item["wrist_translation"] *= 100.0  # a trainer's in-place change stays in its item
+    assert torch.equal(dataset[-1]["wrist_translation"], kept)
     with pytest.raises(IndexError):
         dataset[len(dataset)]
     loader = DataLoader(dataset, batch_size=4, collate_fn=collate_grasps, num_workers=2)
