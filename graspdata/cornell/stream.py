@@ -42,6 +42,7 @@ from graspdata.cornell.rectangles import (
     rotation_matrix,
     stack_points,
 )
+from graspdata.stream.shared_epoch import SharedEpoch
 
 DEFAULT_OUTPUT_SIZE = 300  # GG-CNN's crop; GR-ConvNet uses 224
 
@@ -186,7 +187,7 @@ class CornellTaskDataset(Dataset):
         self.augmentation = augmentation
         self.samples_per_image = samples_per_image
         self.seed = seed
-        self.epoch = 0
+        self._epoch = SharedEpoch(0)
         self.with_depth = with_depth
         self.with_maps = with_maps
         self.with_negatives = with_negatives
@@ -197,9 +198,15 @@ class CornellTaskDataset(Dataset):
     def __len__(self) -> int:
         return len(self.image_ids) * self.samples_per_image
 
+    @property
+    def epoch(self) -> int:
+        """The epoch whose augmentation items draw (shared with persistent workers)."""
+        return self._epoch.get()
+
     def set_epoch(self, epoch: int) -> None:
-        """Draw new augmentations for a new epoch (still reproducible)."""
-        self.epoch = epoch
+        """Draw new augmentations for a new epoch (still reproducible), in persistent
+        DataLoader workers too."""
+        self._epoch.set(epoch)
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         if not 0 <= index < len(self):

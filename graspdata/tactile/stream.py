@@ -24,11 +24,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow.parquet as pq
 import torch
 from torch.utils.data import Dataset
 
+from graspdata.release.integrity import read_parquet
 from graspdata.release.paths import listed_file_problem, path_problem
+from graspdata.stream.shared_epoch import SharedEpoch
 from graspdata.tactile import layout
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
 
@@ -106,11 +107,11 @@ class TactileTrialDataset(Dataset):
         self.root = Path(release)
         self.manifest = read_tactile_manifest(self.root)
         columns = ["row", "split", "mass_kg", "success", "slip_onset_s", "drop_s"]
-        table = pq.read_table(self.root / self.manifest.layout.trials, columns=columns)
+        table = read_parquet(self.root / self.manifest.layout.trials, columns=columns)
         rows = [r for r in table.to_pylist() if r["split"] == split]
         self.split = split
         self.seed = seed
-        self.epoch = epoch
+        self._epoch = SharedEpoch(epoch)
         self.flip = flip
         self.with_depth = with_depth
         self._rows = rows
@@ -120,11 +121,15 @@ class TactileTrialDataset(Dataset):
     def __len__(self) -> int:
         return len(self._rows)
 
+    @property
+    def epoch(self) -> int:
+        """The epoch whose augmentation items draw (shared with persistent workers)."""
+        return self._epoch.get()
+
     def set_epoch(self, epoch: int) -> None:
-        """Draw the augmentation of epoch ``epoch`` from now on."""
-        if epoch < 0:
-            raise ValueError(f"epoch must be >= 0, got {epoch}")
-        self.epoch = epoch
+        """Draw the augmentation of epoch ``epoch`` from now on, in persistent DataLoader
+        workers too."""
+        self._epoch.set(epoch)
 
     @property
     def labels(self) -> np.ndarray:

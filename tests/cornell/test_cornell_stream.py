@@ -200,3 +200,16 @@ def test_the_source_check_ignores_line_endings_and_unused_labels(cornell_root, t
     moved.write_text(moved.read_text().replace("1", "2", 1))  # another rectangle
     with pytest.raises(CornellFormatError, match="is not the source"):
         benchmark_experiences(open_cornell(copy), written)
+
+
+def test_set_epoch_reaches_persistent_dataloader_workers(tmp_path):
+    source = blob_source(tmp_path)
+    dataset = CornellTaskDataset(
+        source, [500], output_size=32, augmentation=Augmentation(), seed=11, with_depth=False
+    )
+    loader = DataLoader(
+        dataset, batch_size=1, num_workers=1, persistent_workers=True, collate_fn=collate_samples
+    )
+    for epoch in (0, 1):
+        dataset.set_epoch(epoch)
+        assert torch.equal(next(iter(loader))["rgb"][0], dataset[0]["rgb"])

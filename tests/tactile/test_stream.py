@@ -148,3 +148,12 @@ def test_the_export_refuses_an_unknown_split(tactile_release, tmp_path):
 
     with pytest.raises(ValueError, match=r"split must be one of \('train', 'test'\), got 'val'"):
         export_tsinghua(tactile_release, tmp_path / "export", "val")
+
+
+def test_set_epoch_reaches_persistent_dataloader_workers(tactile_release):
+    dataset = TactileTrialDataset(tactile_release, "train", seed=3, flip=True, with_depth=False)
+    loader = DataLoader(dataset, batch_size=8, num_workers=1, persistent_workers=True)
+    for epoch in (0, 1):
+        dataset.set_epoch(epoch)
+        images = torch.cat([batch["images"] for batch in loader])
+        assert torch.equal(images, torch.stack([dataset[i]["images"] for i in range(len(dataset))]))
