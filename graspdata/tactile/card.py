@@ -224,7 +224,8 @@ def _datasheet(m: TactileManifest, license_id: str) -> str:
             + ".",
             "- The object is put on the table, the hand approaches at half height with a seeded "
             "±5 mm position error, closes under position control with the force level's torque "
-            "limits, waits 1 s, lifts at 20 mm/s and holds. Weight levels add a fill of "
+            f"limits, waits {_phase_s(m, 'wait'):g} s, lifts for {_phase_s(m, 'lift'):g} s "
+            f"(speed and height in `{layout.PARAMS_FILE}`) and holds. Weight levels add a fill of "
             f"{fill.density_kg_m3:g} kg/m³ filling up to {fill.volume_fraction:g} of the "
             f"object's volume, as a bottom slab (lower centre of mass); empty mass: {empty}.",
             f"- Sensors at {m.sensors.sample_rate_hz:g} Hz: "
@@ -258,6 +259,12 @@ def _datasheet(m: TactileManifest, license_id: str) -> str:
             "",
         ]
     )
+
+
+def _phase_s(manifest: TactileManifest, name: str) -> float:
+    """How long phase ``name`` lasted, as simulated (s)."""
+    start, end = manifest.phase_bounds_s()[name]
+    return end - start
 
 
 def render_card(

@@ -123,3 +123,8 @@ def test_a_changed_label_or_array_fails_the_checks(tactile_release, tmp_path):
     report = check_release(broken)
     failed = {p.check for p in report.problems}
     assert {"labels", "counts", "finite-values"} <= failed, report.lines()
+
+
+def test_the_card_states_the_protocol_that_ran(tactile_release):
+    card = (tactile_release / layout.DATA_CARD).read_text()
+    assert "waits 0.5 s" in card  # the test protocol's wait_s, not the default's 1 s
