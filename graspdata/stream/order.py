@@ -14,9 +14,9 @@ dealt to the workers in turns of consecutive blocks: turn ``t`` belongs to worke
 ``t mod num_workers`` and holds ``min(blocks_per_turn, 2 ** (t // num_workers))``
 blocks (the ramp lets an epoch's first batches arrive after one block's work, not a
 whole turn's). So every position belongs to exactly one (rank, worker); ranks get
-equally many blocks (±1); a rank's local sequence keeps experience order; and a
-DataLoader, which takes one item (a turn's batches) from each worker in turn, yields a
-rank's blocks in exactly their local order, whatever ``num_workers``.
+equally many blocks (±1, or exactly with ``drop_last``); a rank's local sequence keeps
+experience order; and a DataLoader, which takes one item (a turn's batches) from each
+worker in turn, yields a rank's blocks in exactly their local order, whatever ``num_workers``.
 """
 
 from __future__ import annotations
@@ -60,9 +60,13 @@ class Partition:
 
     @property
     def num_blocks(self) -> int:
-        """Global blocks of the epoch (the last may be short unless ``drop_last``)."""
+        """Global blocks of the epoch: the last may be short, or with ``drop_last`` only
+        whole blocks, as many for every rank (DistributedSampler's rule), since a DDP rank
+        with one batch less leaves the others waiting at their gradient all-reduce."""
         whole, rest = divmod(self.total, self.block_size)
-        return whole + (1 if rest and not self.drop_last else 0)
+        if self.drop_last:
+            return whole - whole % self.world_size
+        return whole + (1 if rest else 0)
 
     @property
     def rank_length(self) -> int:

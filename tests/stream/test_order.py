@@ -73,6 +73,12 @@ def test_drop_last_drops_only_the_short_final_block():
     assert kept == list(range(20))
 
 
+@pytest.mark.parametrize(("total", "block", "world"), [(90, 16, 2), (90, 32, 3), (262, 32, 2)])
+def test_drop_last_gives_every_rank_as_many_whole_batches_for_ddp(total, block, world):
+    lengths = {Partition(total, block, r, world, drop_last=True).rank_length for r in range(world)}
+    assert len(lengths) == 1 and lengths.pop() % block == 0
+
+
 def test_invalid_partitions_are_rejected():
     with pytest.raises(ValueError):
         Partition(10, 0)
