@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 import tomllib
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import (
     AfterValidator,
@@ -635,38 +635,39 @@ def parse_config(
         config = PipelineConfig.model_validate(data)
     except ValidationError as error:
         raise ConfigError(f"{origin}: {_first_error(error)}") from None
-    if base_dir is not None and config.objects is not None:
-        sets = [_resolve_set_paths(s, base_dir) for s in config.objects.sets]
+    if base_dir is None:
+        return config
+    if config.objects is not None:
+        sets = [_rebased(s, base_dir, ("path", "scales")) for s in config.objects.sets]
         config = config.model_copy(
             update={"objects": config.objects.model_copy(update={"sets": sets})}
         )
-    evaluate = config.evaluate
-    if base_dir is not None and evaluate is not None:
-        update = {
-            "predictions": [
-                p if p.is_absolute() else (base_dir / p).resolve() for p in evaluate.predictions
-            ],
-            "objects": evaluate.objects
-            if evaluate.objects.is_absolute()
-            else (base_dir / evaluate.objects).resolve(),
-        }
-        config = config.model_copy(update={"evaluate": evaluate.model_copy(update=update)})
-    release = config.release
-    if base_dir is not None and release is not None and release.dir is not None:
-        if not release.dir.is_absolute():
-            update = {"dir": (base_dir / release.dir).resolve()}
-            config = config.model_copy(update={"release": release.model_copy(update=update)})
+    if config.evaluate is not None:
+        evaluate = _rebased(config.evaluate, base_dir, ("predictions", "objects"))
+        config = config.model_copy(update={"evaluate": evaluate})
+    if config.release is not None:
+        config = config.model_copy(update={"release": _rebased(config.release, base_dir, ("dir",))})
     return config
 
 
-def _resolve_set_paths(set_config: ObjectSetConfig, base_dir: Path) -> ObjectSetConfig:
-    """``path`` and ``scales`` of a set, relative to the config file's folder."""
-    update = {
-        key: (base_dir / value).resolve()
-        for key in ("path", "scales")
-        if (value := getattr(set_config, key)) is not None and not value.is_absolute()
-    }
-    return set_config.model_copy(update=update) if update else set_config
+_Section = TypeVar("_Section", bound=BaseModel)
+
+
+def _rebased(model: _Section, base_dir: Path, keys: tuple[str, ...]) -> _Section:
+    """``model`` with its relative paths (a path or a list of them) under ``keys`` taken
+    relative to ``base_dir``, the config file's folder."""
+
+    def rebase(path: Path) -> Path:
+        return path if path.is_absolute() else (base_dir / path).resolve()
+
+    update: dict[str, Any] = {}
+    for key in keys:
+        value = getattr(model, key)
+        if isinstance(value, list):
+            update[key] = [rebase(path) for path in value]
+        elif value is not None:
+            update[key] = rebase(value)
+    return model.model_copy(update=update) if update else model
 
 
 def load_config(path: Path) -> PipelineConfig:
