@@ -22,7 +22,8 @@ for any hand (the joints' closing directions come from its kinematics,
   opposition: a thumb opposed in front of the palm) are swung, one at a time, to the
   nearer of their limits at which that finger clears the object. Only the pre-grasp
   changes; the closing ramp brings them back to the generated values;
-- **seed** (the shake's phases): from the method, object and grasp index.
+- **seed** (the shake's phases): from the object and the grasp's values, so the same grasp
+  gets the same shake in every method and row order (common random numbers).
 
 Then the trial runs unchanged: close and settle, gravity, shake, and the penetration of
 the settled grasp against the mesh.
@@ -58,10 +59,20 @@ class PregraspRule:
         return asdict(self)
 
 
-def trial_seed(method: str, object_id: str, grasp_index: int) -> int:
-    """A 63-bit seed that depends only on the grasp's identity."""
-    digest = hashlib.sha256(f"{method}\0{object_id}\0{grasp_index}".encode()).digest()
-    return int.from_bytes(digest[:8], "little") >> 1
+def trial_seed(
+    object_id: str,
+    wrist_translation_m: np.ndarray,
+    wrist_quaternion_wxyz: np.ndarray,
+    theta_rad: np.ndarray,
+) -> int:
+    """A 63-bit seed from the object and the grasp's own values (as float32), not from the
+    method's name or the row's place: two methods that generate the same grasp, or one
+    file in another row order, get the same shake (common random numbers), so a
+    comparison sees the grasps' difference and not the seeds'."""
+    digest = hashlib.sha256(object_id.encode())
+    for values in (wrist_translation_m, wrist_quaternion_wxyz, theta_rad):
+        digest.update(np.ascontiguousarray(values, dtype="<f4").tobytes())
+    return int.from_bytes(digest.digest()[:8], "little") >> 1
 
 
 def derive_trial_input(

@@ -44,7 +44,8 @@ from graspdata.sim.stage import SIM_STAGE_VERSION
 from graspdata.tasks import run_tasks
 from graspdata.workdir import CACHE_KEY_METADATA, read_cache_key
 
-EVALUATION_VERSION = 2  # 2: the generated pose's own penetration
+# 2: the generated pose's own penetration; 3: seeds from the grasp's values
+EVALUATION_VERSION = 3
 OUTCOMES = "outcomes.parquet"
 SHARDS_DIR = "shards"
 OUTCOME_SCHEMA = "evaluation-outcomes"
@@ -135,7 +136,12 @@ def evaluate_object(job: ObjectEvaluationJob) -> ObjectEvaluation:
             np.asarray(request.wrist_translation_m),
             np.asarray(request.wrist_quaternion_wxyz),
             np.asarray(request.joint_angles_rad),
-            trial_seed(request.method, request.object_id, request.grasp_index),
+            trial_seed(
+                request.object_id,
+                np.asarray(request.wrist_translation_m),
+                np.asarray(request.wrist_quaternion_wxyz),
+                np.asarray(request.joint_angles_rad),
+            ),
         )
         trial = clear_pregrasp(trials.scene, trials.data, trial)
         candidate = _candidate(request, trial)
@@ -215,7 +221,7 @@ def plan_evaluation(
     """Check every row and group the valid ones into (method, object) tasks.
 
     A grasp is known by (method, object, grasp_index): a second row with the same three
-    is invalid (its seed and record would collide with the first one's).
+    is invalid (its record would collide with the first one's).
     """
     hand = source.hand()
     lower, upper = hand.joint_limits_rad

@@ -236,6 +236,26 @@ def test_the_command_compares_methods_in_one_table(release, successes, tmp_path)
     assert not (tmp_path / "never").exists()
 
 
+def test_one_grasp_gets_one_trial_whatever_the_method_name_or_row_order(
+    release, successes, tmp_path
+):
+    grasps = successes.slice(0, 4).select(SUCCESS_COLUMNS)
+    ours = _write(grasps, tmp_path / "ours.parquet")
+    baseline = _write(grasps.take([3, 2, 1, 0]), tmp_path / "baseline.parquet")
+    result = CliRunner().invoke(
+        app,
+        ["--quiet", "evaluate", str(ours), "--compare", str(baseline), "--objects", str(release),
+         "--out", str(tmp_path / "out"), "-j", "1"],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    outcomes = pq.read_table(tmp_path / "out" / "outcomes.parquet").to_pylist()
+    by_method: dict[str, dict] = {}
+    for row in outcomes:  # common random numbers: the same shake for the same grasp
+        key = (row["object_id"], tuple(row["wrist_translation"]))
+        by_method.setdefault(row["method"], {})[key] = (row["seed"], row["success"])
+    assert by_method["ours"] == by_method["baseline"] and len(by_method["ours"]) == 4
+
+
 def test_random_poses_near_the_object_rarely_hold(release, successes, tmp_path):
     hand = load_hand_spec(open_release(release).hand_dir)
     rng = np.random.default_rng(1)
