@@ -34,7 +34,11 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("outcomes", "success, failure_reason and the measured columns agree"),
     ("counts", "object and grasp counts equal the manifest and objects.parquet"),
     ("split-ratios", "per-object split sizes follow the largest-remainder rule"),
-    ("split-unique", "no grasp appears twice, in particular not in two splits"),
+    ("split-rule", "each grasp is in the split the seeded split rule gives it"),
+    (
+        "split-unique",
+        "no grasp appears twice (by id or by candidate values), in particular not in two splits",
+    ),
     ("grasp-objects", "every grasp's object is in objects.parquet and kept"),
     ("experience-order", "the experience order is exactly the kept objects, indexed 0..n-1"),
     ("grasp-order", "grasps sorted by experience, split, candidate; row group per object, split"),
@@ -152,7 +156,7 @@ def _check_grasp_parts(
                 report.skip(check, f"{part} is missing or unreadable")
         readable = readable and checked
     if not readable:
-        for check in ("counts", "split-ratios", "grasp-order"):
+        for check in ("counts", "split-ratios", "split-rule", "grasp-order"):
             report.skip(check, "a grasp part file is missing or unreadable")
     key_table = keys.table()
     with report.guard("split-unique", layout.GRASPS_DIR):
@@ -166,6 +170,8 @@ def _check_grasp_parts(
     if readable:
         with report.guard("counts", layout.GRASPS_DIR):
             grasps.check_counts_and_splits(key_table, objects, manifest, report)
+        with report.guard("split-rule", layout.GRASPS_DIR):
+            grasps.check_split_rule(key_table, manifest, parts, report)
         with report.guard("grasp-order", layout.GRASPS_DIR):
             grasps.check_order(key_table, objects, parts, report)
 

@@ -21,7 +21,7 @@ from graspdata.checks.columns import arrow_schema_problems, flags, rule_violatio
 from graspdata.checks.report import CheckReport
 from graspdata.release.layout import GRASPS_SCHEMA, ROW_GROUP_COLUMNS, SPLITS
 from graspdata.release.manifest_model import GraspManifest, Hand
-from graspdata.release.split import expected_counts, split_counts
+from graspdata.release.split import assign_splits, expected_counts, ratio_fractions, split_counts
 
 QUATERNION_NORM_TOLERANCE = 1e-4
 # Settled angles come from a soft-constrained simulation: |J3 - J2| <= 0.0023 rad and
@@ -46,7 +46,45 @@ SUCCESS_COLUMNS = (
 )
 SETTLED_FAILURES = ("no_contact", "dropped_under_gravity", "dropped_while_shaking")
 _KEY_COLUMNS = ["grasp_id", "object_id", "split", "candidate_index", "success"]
+# What a candidate is: the sampled pre-grasp pose and closing target. Two rows of one
+# object with the same values are one grasp twice (under two ids, possibly in two splits).
+CANDIDATE_COLUMNS = (
+    "pregrasp_wrist_translation",
+    "pregrasp_wrist_quaternion_wxyz",
+    "pregrasp_joint_angles",
+    "target_joint_angles",
+)
 _SHOWN = 5
+_MIX = (np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F))
+
+
+def candidate_fingerprints(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
+    """Two 64-bit hashes per row of the exact bytes of its candidate columns (vectorised).
+
+    Rows whose candidate lists are null or ragged get distinct values (row-unique), so
+    only rows with identical candidates share a fingerprint.
+    """
+    n = table.num_rows
+    blocks = []
+    for name in CANDIDATE_COLUMNS:
+        column = table.column(name).combine_chunks()
+        lengths = pc.fill_null(pc.list_value_length(column), -1).to_numpy()
+        width = int(lengths[0]) if n else 0
+        if n == 0 or width < 0 or (lengths != width).any():
+            rows = np.arange(n, dtype=np.uint64)
+            return rows, ~rows  # unusable here: reported by the schema and joint checks
+        values = pc.list_flatten(column).to_numpy(zero_copy_only=False).astype(np.float64)
+        blocks.append(values.reshape(n, width))
+    words = np.ascontiguousarray(np.hstack(blocks)).view(np.uint64)
+    hashes = []
+    with np.errstate(over="ignore"):
+        for mix in _MIX:
+            h = np.full(n, mix, dtype=np.uint64)
+            for j in range(words.shape[1]):
+                h = (h ^ words[:, j]) * mix
+                h ^= h >> np.uint64(29)
+            hashes.append(h)
+    return hashes[0], hashes[1]
 
 
 @dataclass
@@ -58,7 +96,10 @@ class GraspKeys:
     def add(self, table: pa.Table, part: int, row_groups: np.ndarray) -> None:
         keys = table.select(_KEY_COLUMNS)
         keys = keys.append_column("part", pa.array(np.full(table.num_rows, part, np.int32)))
-        self.tables.append(keys.append_column("row_group", pa.array(row_groups)))
+        keys = keys.append_column("row_group", pa.array(row_groups))
+        first, second = candidate_fingerprints(table)
+        keys = keys.append_column("fp1", pa.array(first))
+        self.tables.append(keys.append_column("fp2", pa.array(second)))
 
     def table(self) -> pa.Table:
         if not self.tables:
@@ -71,6 +112,8 @@ class GraspKeys:
                     ("success", pa.bool_()),
                     ("part", pa.int32()),
                     ("row_group", pa.int32()),
+                    ("fp1", pa.uint64()),
+                    ("fp2", pa.uint64()),
                 ]
             )
             return schema.empty_table()
@@ -249,7 +292,8 @@ def row_group_of_rows(pf: pq.ParquetFile) -> np.ndarray:
 
 
 def check_unique(keys: pa.Table, parts: list[str], report: CheckReport) -> None:
-    """No grasp_id twice, in particular not in two splits."""
+    """No grasp_id twice, in particular not in two splits; no candidate twice either."""
+    _check_unique_candidates(keys, parts, report)
     counts = pc.value_counts(keys.column("grasp_id"))
     repeated = counts.field("values").filter(pc.greater(counts.field("counts"), 1))
     if len(repeated) == 0:
@@ -268,6 +312,84 @@ def check_unique(keys: pa.Table, parts: list[str], report: CheckReport) -> None:
             else f"appears {len(copies)} times in split {splits[0]}"
         )
         report.add("split-unique", ", ".join(files), message, copies[0]["object_id"], grasp_id)
+
+
+def _check_unique_candidates(keys: pa.Table, parts: list[str], report: CheckReport) -> None:
+    """Two rows of one object with the same candidate values are one grasp twice: a test
+    grasp that repeats a train grasp leaks the training data into the test split."""
+    groups = keys.group_by(["object_id", "fp1", "fp2"]).aggregate(
+        [
+            ("grasp_id", "count_distinct"),
+            ("grasp_id", "list"),
+            ("split", "list"),
+            ("part", "list"),
+        ]
+    )
+    # one id twice is reported below, by id
+    repeated = groups.filter(pc.greater(groups.column("grasp_id_count_distinct"), 1))
+    for row in repeated.slice(0, _SHOWN * 10).to_pylist():
+        named = ", ".join(
+            f"{g} ({s})" for g, s in zip(row["grasp_id_list"], row["split_list"], strict=True)
+        )
+        rank = [SPLITS.index(s) if s in SPLITS else -1 for s in row["split_list"]]
+        splits = [SPLITS[r] if r >= 0 else "?" for r in sorted(set(rank))]
+        where = "across splits " + " and ".join(splits) if len(splits) > 1 else "in one split"
+        files = ", ".join(sorted({parts[p] for p in row["part_list"]}))
+        message = f"the same candidate (pre-grasp pose and closing target) {where}: {named}"
+        copy = row["grasp_id_list"][int(np.argmax(rank))]  # the one outside train, if any
+        report.add("split-unique", files, message, row["object_id"], copy)
+
+
+def check_split_rule(
+    keys: pa.Table, manifest: GraspManifest, parts: list[str], report: CheckReport
+) -> None:
+    """Each grasp is in the split the release's split rule gives it
+    (:func:`graspdata.release.split.assign_splits` with the manifest's seed, ratios and
+    stratification), not merely a split of the right size."""
+    if keys.num_rows == 0:
+        return
+    split = manifest.split
+    fractions = ratio_fractions(split.ratios)
+    ordered = keys.sort_by([("object_id", "ascending")])
+    objects = ordered.column("object_id").combine_chunks()
+    ends = np.flatnonzero(
+        np.append(pc.not_equal(objects[1:], objects[:-1]).to_numpy(zero_copy_only=False), True)
+    )
+    codes = pc.fill_null(pc.index_in(ordered.column("split"), pa.array(SPLITS)), -1).to_numpy()
+    candidate = ordered.column("candidate_index").to_numpy()
+    success = flags(ordered.column("success"))
+    ids = ordered.column("grasp_id")
+    part_of = ordered.column("part").to_numpy()
+    start = 0
+    for end in ends + 1:
+        object_id = objects[start].as_py()
+        expected = assign_splits(
+            candidate[start:end],
+            success[start:end],
+            fractions,
+            split.seed,
+            object_id,
+            split.stratified_by_success,
+        )
+        wrong = np.flatnonzero(expected != codes[start:end])
+        for i in wrong[:_SHOWN]:
+            row = start + int(i)
+            report.add(
+                "split-rule",
+                parts[int(part_of[row])],
+                f"in split {ordered.column('split')[row].as_py()}, the split rule (seed "
+                f"{split.seed}, assign_splits) puts it in {SPLITS[int(expected[i])]}",
+                object_id,
+                ids[row].as_py(),
+            )
+        if wrong.size > _SHOWN:
+            report.add(
+                "split-rule",
+                parts[int(part_of[start])],
+                f"{wrong.size - _SHOWN} more grasps not in the split the rule gives",
+                object_id,
+            )
+        start = end
 
 
 def check_objects_kept(

@@ -30,9 +30,10 @@ from graspdata.checks.assets import (
 from graspdata.checks.report import CheckReport
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.paths import path_problem
-from graspdata.release.split import split_counts
+from graspdata.release.split import assign_splits, split_counts
 from graspdata.schemas import table_problems
 from graspdata.tactile import layout
+from graspdata.tactile.conditions import object_conditions
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
 from graspdata.tactile.protocol import tactile_params_problems
 
@@ -40,7 +41,11 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schema", "trials.parquet obeys schemas/tactile-trials.schema.json"),
     ("conditions", "every object x weight x force x direction x trial once, consistent factors"),
     ("counts", "trial, object, split and label counts equal the manifest"),
-    ("split", "per object, stratified by success, largest-remainder 80:20 counts"),
+    (
+        "split",
+        "per object, stratified by success, largest-remainder 80:20 counts; each trial in "
+        "the split the seeded rule gives it",
+    ),
     ("arrays", "trials.zarr arrays: names, shapes, dtypes, one chunk per trial, trial order"),
     ("finite-values", "sequences are finite; tactile forces and depth are non-negative"),
     ("labels", "drop times, slip onsets and outcomes agree with the recorded displacement"),
@@ -155,6 +160,52 @@ def _check_split(
                     f"{kind}: train/test = {found[0]}/{found[1]}, the rule gives {train}/{n_test}"
                 )
                 report.add("split", layout.TRIALS_TABLE, message, object_id)
+        _check_split_rule(chosen, manifest, fractions, report)
+
+
+def _check_split_rule(
+    chosen: list[dict[str, Any]],
+    manifest: TactileManifest,
+    fractions: tuple[Fraction, Fraction, Fraction],
+    report: CheckReport,
+) -> None:
+    """One object's trials are in the splits ``assign_splits`` gives them, keyed by
+    condition index as the publisher does (weight levels in the order the object's trials
+    hold them, which is the config's: the manifest stores its levels with sorted keys)."""
+    if not chosen:
+        return
+    object_id, c = chosen[0]["object_id"], manifest.conditions
+    levels = dict.fromkeys(r["weight_level"] for r in chosen)
+    levels.update(dict.fromkeys(c.weight_levels))
+    conditions = object_conditions(
+        object_id,
+        {level: c.weight_levels.get(level, 0.0) for level in levels},
+        c.force_levels_ma,
+        c.directions,
+        c.trials_per_condition,
+    )
+    index = {condition.trial_id: condition.condition_index for condition in conditions}
+    unknown = [r["trial_id"] for r in chosen if r["trial_id"] not in index]
+    if unknown:
+        message = f"trial_id {unknown[0]} is not one of its conditions' ids ({len(unknown)} such)"
+        report.add("split", layout.TRIALS_TABLE, message, object_id)
+        return
+    codes = assign_splits(
+        np.array([index[r["trial_id"]] for r in chosen]),
+        np.array([r["success"] for r in chosen], dtype=bool),
+        fractions,
+        manifest.split.seed,
+        object_id,
+        stratified=True,
+    )
+    for row, code in zip(chosen, codes, strict=True):
+        wanted = layout.SPLITS[0] if code == 0 else layout.SPLITS[-1]
+        if row["split"] != wanted:
+            message = (
+                f"{row['trial_id']}: in split {row['split']}, the split rule (seed "
+                f"{manifest.split.seed}, assign_splits) puts it in {wanted}"
+            )
+            report.add("split", layout.TRIALS_TABLE, message, object_id)
 
 
 def _expected_shapes(

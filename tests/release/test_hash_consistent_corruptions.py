@@ -143,6 +143,48 @@ def _grow_limit(manifest: dict) -> None:
     manifest["hand"]["joint_upper_rad"][5] = 3.0  # the model says 1.4835
 
 
+def _swap_train_and_test(root: Path) -> None:
+    """OBJECT's first train grasp and first test grasp trade splits: every count kept."""
+    file = pq.ParquetFile(root / PART)
+    groups = [file.read_row_group(i) for i in range(file.metadata.num_row_groups)]
+    train, test = object_row_group(root, OBJECT, "train"), object_row_group(root, OBJECT, "test")
+    a, b = groups[train].slice(0, 1), groups[test].slice(0, 1)
+    moved_a = replace_column(a, "split", ["test"])
+    moved_b = replace_column(b, "split", ["train"])
+    groups[train] = pa.concat_tables([groups[train].slice(1), moved_b])
+    groups[test] = pa.concat_tables([groups[test].slice(1), moved_a])
+    for i in (train, test):
+        groups[i] = groups[i].sort_by("candidate_index")
+    _write_groups(root, groups)
+
+
+def _leak_train_into_test(root: Path) -> None:
+    """OBJECT's first test grasp replaced by a copy of a train grasp (its id, index kept)."""
+    file = pq.ParquetFile(root / PART)
+    groups = [file.read_row_group(i) for i in range(file.metadata.num_row_groups)]
+    train, test = object_row_group(root, OBJECT, "train"), object_row_group(root, OBJECT, "test")
+    copy = groups[train].slice(0, 1)
+    original = groups[test].slice(0, 1)
+    for column in ("grasp_id", "candidate_index", "split"):
+        copy = replace_column(copy, column, original.column(column).to_pylist())
+    groups[test] = pa.concat_tables([copy, groups[test].slice(1)])
+    _write_groups(root, groups)
+
+
+def _write_groups(root: Path, groups: list[pa.Table]) -> None:
+    from graspdata.release.grasp_files import parquet_options
+
+    schema = groups[0].schema
+    with pq.ParquetWriter(root / PART, schema, **parquet_options(schema)) as writer:
+        for table in groups:
+            writer.write_table(table, row_group_size=max(table.num_rows, 1))
+    save_manifest(root, load_manifest(root))
+
+
+def _other_split_seed(manifest: dict) -> None:
+    manifest["split"]["seed"] += 1
+
+
 def _duplicate_grasp(values: list) -> None:
     values[1] = values[0]
 
@@ -215,6 +257,27 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         "split-unique",
         "",
         True,
+    ),
+    (
+        "a train and a test grasp that trade splits (counts kept)",
+        _swap_train_and_test,
+        "split-rule",
+        "the split rule (seed 3, assign_splits) puts it in",
+        True,
+    ),
+    (
+        "a test grasp that repeats a train grasp",
+        _leak_train_into_test,
+        "split-unique",
+        "the same candidate (pre-grasp pose and closing target) across splits train and test",
+        True,
+    ),
+    (
+        "the manifest's split seed",
+        _edit_manifest(_other_split_seed),
+        "split-rule",
+        "the split rule (seed 4, assign_splits)",
+        False,
     ),
     (
         "null inside an object's extents",

@@ -88,6 +88,24 @@ def _swap_split_across_labels(rows: list[dict]) -> None:
     raise AssertionError("the fixture has no object with a train success and a test failure")
 
 
+def _swap_two_failures(rows: list[dict]) -> None:
+    """A train failure and a test failure of one object trade splits: every count kept."""
+    for train in rows:
+        test = next(
+            (
+                r
+                for r in rows
+                if r["object_id"] == train["object_id"] and not r["success"]
+                and r["split"] == "test"
+            ),
+            None,
+        )  # fmt: skip
+        if not train["success"] and train["split"] == "train" and test is not None:
+            train["split"], test["split"] = "test", "train"
+            return
+    raise AssertionError("the fixture has no object with a train and a test failure")
+
+
 def _drop_an_onset(rows: list[dict]) -> None:
     """A success that slipped past the threshold (and held) loses its onset."""
     next(r for r in rows if r["success"] and r["slip_onset_s"] is not None)["slip_onset_s"] = None
@@ -166,6 +184,12 @@ TACTILE_CASES = [
         _trials_table(_swap_split_across_labels),
         "split",
         "successes",
+    ),
+    (
+        "two failures that trade splits (counts kept)",
+        _trials_table(_swap_two_failures),
+        "split",
+        "the split rule (seed",
     ),
     ("a slip onset deleted", _trials_table(_drop_an_onset), "labels", "slip"),
     ("a wrong failure reason", _trials_table(_other_reason), "labels", "failure_reason not_lifted"),
