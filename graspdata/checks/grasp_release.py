@@ -28,10 +28,15 @@ from graspdata.release.manifest_model import (
 )
 from graspdata.release.trials import trial_params_problems
 from graspdata.schemas import table_problems
+from graspdata.trial_params import SimParams, sim_params_from_json
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schemas", "objects.parquet and grasps/part-*.parquet obey their schemas"),
-    ("outcomes", "success, failure_reason and the measured columns agree"),
+    (
+        "outcomes",
+        "success, failure_reason and the measured columns agree (drifts, contacts, "
+        "penetration by the trial's rules)",
+    ),
     ("counts", "object and grasp counts equal the manifest and objects.parquet"),
     ("split-ratios", "per-object split sizes follow the largest-remainder rule"),
     ("split-rule", "each grasp is in the split the seeded split rule gives it"),
@@ -117,6 +122,7 @@ def _check_part(
     index: int,
     manifest: GraspManifest,
     keys: grasps.GraspKeys,
+    limits: tuple[SimParams, dict[str, float]] | None,
     report: CheckReport,
 ) -> bool:
     """Every per-file check of one part; False when its schema is too broken to go on."""
@@ -126,6 +132,8 @@ def _check_part(
     table = pf.read()
     grasps.check_rules(table, part, report)
     grasps.check_outcomes(table, part, manifest.split.include_failures, report)
+    if limits is not None:
+        grasps.check_measurements(table, part, *limits, report)
     grasps.check_quaternions(table, part, report)
     grasps.check_joints(table, part, manifest.hand, report)
     grasps.check_finite(table, part, report)
@@ -145,12 +153,13 @@ def _check_grasp_parts(
     for extra in sorted(set(on_disk) - set(parts)):
         report.add("counts", extra, "grasp file not in manifest layout.grasps")
     keys = grasps.GraspKeys()
+    limits = _outcome_limits(root, manifest, objects)
     readable = True
     for index, part in enumerate(parts):
         checked = False
         if (root / part).is_file():
             with report.guard("table-schemas", part):
-                checked = _check_part(root, part, index, manifest, keys, report)
+                checked = _check_part(root, part, index, manifest, keys, limits, report)
         if not checked:
             for check in _PER_PART_CHECKS:
                 report.skip(check, f"{part} is missing or unreadable")
@@ -174,6 +183,24 @@ def _check_grasp_parts(
             grasps.check_split_rule(key_table, manifest, parts, report)
         with report.guard("grasp-order", layout.GRASPS_DIR):
             grasps.check_order(key_table, objects, parts, report)
+
+
+def _outcome_limits(
+    root: Path, manifest: GraspManifest, objects: dict[str, dict[str, Any]] | None
+) -> tuple[SimParams, dict[str, float]] | None:
+    """The trial's thresholds (the release's trial_params.json) and each object's half
+    largest extent; None when they cannot be read (the hand check reports the file)."""
+    try:
+        payload = json.loads((root / manifest.simulation.trial_params).read_text())
+        params = sim_params_from_json(json.dumps(payload["params"]))
+    except Exception:  # noqa: BLE001 - an unreadable file is reported by the hand check
+        return None
+    half = {}
+    for object_id, record in (objects or {}).items():
+        extents = record.get("extents_m") or []
+        if extents and all(isinstance(e, int | float) for e in extents):
+            half[object_id] = 0.5 * max(extents)
+    return params, half
 
 
 def _check_object_counts(

@@ -22,6 +22,7 @@ from graspdata.checks.report import CheckReport
 from graspdata.release.layout import GRASPS_SCHEMA, ROW_GROUP_COLUMNS, SPLITS
 from graspdata.release.manifest_model import GraspManifest, Hand
 from graspdata.release.split import assign_splits, expected_counts, ratio_fractions, split_counts
+from graspdata.trial_params import SimParams
 
 QUATERNION_NORM_TOLERANCE = 1e-4
 # Settled angles come from a soft-constrained simulation: |J3 - J2| <= 0.0023 rad and
@@ -184,6 +185,78 @@ def check_outcomes(table: pa.Table, part: str, include_failures: bool, report: C
                 _report_rows(
                     report, "outcomes", part, table, missing, f"{name} is null for this outcome"
                 )
+
+
+# Drifts are stored as float32: a value at the threshold may round just past it.
+DRIFT_TOLERANCE = 1e-6
+
+
+def _values(table: pa.Table, name: str) -> np.ndarray:
+    """A numeric column as float64, null as NaN (NaN compares False: nulls pass)."""
+    column = pc.cast(table.column(name), pa.float64())
+    return np.asarray(pc.fill_null(column, np.nan).to_numpy(zero_copy_only=False))
+
+
+def check_measurements(
+    table: pa.Table,
+    part: str,
+    params: SimParams,
+    half_extent_m: dict[str, float],
+    report: CheckReport,
+) -> None:
+    """A success agrees with its own measurements, by the rules of the trial that labelled it
+    (``graspdata.sim.trial``, with the release's ``trial_params.json``): held under gravity
+    and through the shake (drifts within ``drop_translation_m`` / ``drop_rotation_rad``),
+    touching the object (a contact, or closing moved it by ``no_contact_drift_m/rad``);
+    ``n_contacts`` counts every finger's contacts (and the palm's); no penetration deeper
+    than half the object's largest extent (no point is farther inside it)."""
+    success = flags(table.column("success"))
+    limits = (("m", params.drop_translation_m), ("rad", params.drop_rotation_rad))
+    for phase in ("gravity", "shake"):
+        for unit, limit in limits:
+            name = f"object_drift_{phase}_{unit}"
+            bad = np.flatnonzero(success & (_values(table, name) > limit + DRIFT_TOLERANCE))
+            if bad.size:
+                what = "drop_translation_m" if unit == "m" else "drop_rotation_rad"
+                message = (
+                    f"success with {name} above trial_params {what} {limit:g} "
+                    "(the trial fails such a grasp as dropped)"
+                )
+                _report_rows(report, "outcomes", part, table, bad, message)
+    contacts = table.column("contacts_per_finger").combine_chunks()
+    valid = flags(pc.is_valid(contacts))
+    per_finger = np.zeros(table.num_rows)
+    if valid.any():
+        sums = pc.list_flatten(contacts).to_numpy(zero_copy_only=False).astype(np.float64)
+        parents = pc.list_parent_indices(contacts).to_numpy()
+        per_finger = np.bincount(parents, weights=sums, minlength=table.num_rows)
+    n_contacts = _values(table, "n_contacts")
+    bad = np.flatnonzero(valid & (n_contacts < per_finger))
+    if bad.size:
+        message = "n_contacts is below the sum of contacts_per_finger (it counts them all)"
+        _report_rows(report, "outcomes", part, table, bad, message)
+    untouched = (
+        (n_contacts == 0)
+        & (per_finger == 0)
+        & (_values(table, "object_drift_close_m") < params.no_contact_drift_m - DRIFT_TOLERANCE)
+        & (_values(table, "object_drift_close_rad") < params.no_contact_drift_rad - DRIFT_TOLERANCE)
+    )
+    bad = np.flatnonzero(success & untouched)
+    if bad.size:
+        message = (
+            "success without any contact, and closing did not move the object "
+            "(trial_params no_contact_drift_m/rad): the trial labels this no_contact"
+        )
+        _report_rows(report, "outcomes", part, table, bad, message)
+    objects = table.column("object_id")
+    ids = list(half_extent_m)
+    where = pc.fill_null(pc.index_in(objects, value_set=pa.array(ids, pa.string())), len(ids))
+    bound = np.append(np.asarray([half_extent_m[i] for i in ids], np.float64), np.inf)
+    depth = _values(table, "penetration_depth_m")
+    bad = np.flatnonzero(depth > bound[where.to_numpy()] + DRIFT_TOLERANCE)
+    if bad.size:
+        message = "penetration_depth_m deeper than half the object's largest extent (extents_m)"
+        _report_rows(report, "outcomes", part, table, bad, message)
 
 
 def check_quaternions(table: pa.Table, part: str, report: CheckReport) -> None:

@@ -48,6 +48,22 @@ def _edit_grasps(column: str, edit: Callable[[list], None]) -> Callable[[Path], 
     return corrupt
 
 
+def _edit_row(row: int, values: dict[str, object]) -> Callable[[Path], None]:
+    """Set several columns of row ``row`` of OBJECT's train row group, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        def change(table: pa.Table) -> pa.Table:
+            for column, value in values.items():
+                column_values = table.column(column).to_pylist()
+                column_values[row] = value(column_values[row]) if callable(value) else value
+                table = replace_column(table, column, column_values)
+            return table
+
+        rewrite_row_group(root, object_row_group(root, OBJECT), change)
+
+    return corrupt
+
+
 def _set_item(row: int, item: int, value: object) -> Callable[[list], None]:
     def edit(values: list) -> None:
         values[row][item] = value
@@ -249,6 +265,49 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         _edit_grasps("joint_angles", _set_item(0, 5, 2.5)),
         "joint-limits",
         "index_j1 outside",
+        True,
+    ),
+    (
+        "a success that drifted past the drop threshold while shaking",
+        _edit_grasps("object_drift_shake_m", _set_row(0, 0.5)),
+        "outcomes",
+        "success with object_drift_shake_m above trial_params drop_translation_m 0.02",
+        True,
+    ),
+    (
+        "a success that turned past the drop threshold under gravity",
+        _edit_grasps("object_drift_gravity_rad", _set_row(0, 3.0)),
+        "outcomes",
+        "object_drift_gravity_rad above trial_params drop_rotation_rad 0.2618",
+        True,
+    ),
+    (
+        "fewer contacts than the fingers' counts",
+        _edit_row(0, {"n_contacts": 0, "contacts_per_finger": lambda c: [1] * len(c)}),
+        "outcomes",
+        "n_contacts is below the sum of contacts_per_finger",
+        True,
+    ),
+    (
+        "a success that touches nothing",
+        _edit_row(
+            0,
+            {
+                "n_contacts": 0,
+                "contacts_per_finger": lambda c: [0] * len(c),
+                "object_drift_close_m": 0.0,
+                "object_drift_close_rad": 0.0,
+            },
+        ),
+        "outcomes",
+        "success without any contact",
+        True,
+    ),
+    (
+        "a penetration deeper than the object",
+        _edit_grasps("penetration_depth_m", _set_row(0, 5.0)),
+        "outcomes",
+        "penetration_depth_m deeper than half the object's largest extent",
         True,
     ),
     (
