@@ -14,6 +14,7 @@ from typing import Any
 from graspdata.atomic import sha256_file
 from graspdata.checks.report import CheckReport
 from graspdata.release.layout import MANIFEST
+from graspdata.release.manifest import release_symlinks
 from graspdata.release.paths import manifest_paths, path_problem
 
 
@@ -52,8 +53,16 @@ def check_listed_files(
                 relpath,
                 f"sha256 {digest[:12]}… != manifest.json {str(entry.get('sha256'))[:12]}…",
             )
+    links = set(release_symlinks(root))
+    for relpath in sorted(links):
+        target = os.readlink(root / relpath)
+        report.add(
+            "unlisted-files",
+            relpath,
+            f"a symlink (to {target}): a release holds plain files and folders only",
+        )
     for folder, _, names in os.walk(root):
         for name in sorted(names):
             relpath = (Path(folder) / name).relative_to(root).as_posix()
-            if relpath != MANIFEST and relpath not in files:
+            if relpath != MANIFEST and relpath not in files and relpath not in links:
                 report.add("unlisted-files", relpath, "present but not listed in manifest.json")

@@ -24,7 +24,7 @@ INTEGRITY_CHECKS: tuple[tuple[str, str], ...] = (
     ("manifest-paths", "manifest paths are relative and stay inside the release"),
     ("files-present", "every file the manifest lists exists"),
     ("file-hashes", "file sizes and sha256 equal the manifest"),
-    ("unlisted-files", "every file of the release is listed in the manifest"),
+    ("unlisted-files", "every file of the release is listed in the manifest; no symlinks"),
 )
 
 

@@ -34,9 +34,32 @@ def software_versions() -> dict[str, str]:
     }
 
 
-def list_files(root: Path) -> dict[str, dict[str, Any]]:
-    """``{relpath: {sha256, bytes}}`` for every file under ``root`` except the manifest."""
+def release_symlinks(root: Path) -> list[str]:
+    """Release-relative paths of every symlink under ``root``, to a file or a folder.
+
+    ``os.walk`` lists a link to a folder among the folders and never enters it, so a
+    walk over files alone does not see it (nor what it points at).
+    """
     root = Path(root)
+    links = []
+    for folder, dirs, names in os.walk(root):
+        for name in (*dirs, *names):
+            path = Path(folder) / name
+            if path.is_symlink():
+                links.append(path.relative_to(root).as_posix())
+    return sorted(links)
+
+
+def list_files(root: Path) -> dict[str, dict[str, Any]]:
+    """``{relpath: {sha256, bytes}}`` for every file under ``root`` except the manifest.
+
+    A release holds plain files and folders only: a symlink is a ``ValueError`` (what it
+    points at could change under an unchanged manifest).
+    """
+    root = Path(root)
+    links = release_symlinks(root)
+    if links:
+        raise ValueError(f"{root}: a release holds no symlinks; found {', '.join(links[:5])}")
     files: dict[str, dict[str, Any]] = {}
     for folder, _, names in os.walk(root):
         for name in names:

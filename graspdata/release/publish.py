@@ -28,7 +28,7 @@ from typing import Any
 
 from graspdata.atomic import sha256_bytes, staging_dir, write_bytes_atomic
 from graspdata.release import layout
-from graspdata.release.manifest import list_files, manifest_bytes
+from graspdata.release.manifest import list_files, manifest_bytes, release_symlinks
 
 log = logging.getLogger(__name__)
 
@@ -148,5 +148,7 @@ def same_as_published(built: Path, target: Path) -> bool:
     if not published.is_file():
         return False
     if published.read_bytes() != (Path(built) / layout.MANIFEST).read_bytes():
+        return False
+    if release_symlinks(target):  # a tampered release: never "identical"
         return False
     return list_files(target) == list_files(built)

@@ -72,7 +72,7 @@ def test_filter_split_release_check_export_import_diff(workdir, tmp_path):
     checked = _invoke("check", str(release))
     assert checked.exit_code == 0 and f"{release}: ok" in checked.output
     report = json.loads(_invoke("check", str(release), "--json").output)
-    assert report["ok"] is True and len(report["checks"]) == 21
+    assert report["ok"] is True and len(report["checks"]) == 22
 
     exported = _invoke("export", "hdf5", str(release), str(tmp_path / "h5"))
     assert exported.exit_code == 0 and "wrote 3 files" in exported.output

@@ -127,3 +127,37 @@ def test_losing_a_publish_race_to_identical_content_is_a_success(tmp_path, monke
     published = publish.publish_release(target, build, verify=False)
     assert published.already_published
     assert not [p for p in target.parent.iterdir() if p.name.startswith(".")]  # staging gone
+
+
+def _legacy_build(root: Path) -> publish.BuiltRelease:
+    """A build step that writes the legacy release's files (its own data card last)."""
+    manifest = json.loads((LEGACY / "manifest.json").read_text())
+    for relpath in manifest["files"]:
+        if relpath != "data_card.md":
+            (root / relpath).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(LEGACY / relpath, root / relpath)
+    core = {k: v for k, v in manifest.items() if k != "files"}
+    card = (LEGACY / "data_card.md").read_text()
+    return publish.BuiltRelease(core, lambda _prefix: card)
+
+
+@pytest.mark.parametrize("inside", ["plots/more", "meshes/extra"])
+def test_a_symlinked_folder_in_a_release_is_reported(copy, tmp_path, inside):
+    """os.walk lists a folder symlink as a folder and never enters it: it must still fail."""
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "payload.bin").write_bytes(b"not part of the release")
+    (copy / inside).symlink_to(outside, target_is_directory=True)
+    problems = check_release(copy).problems_of("unlisted-files")
+    assert [p.file for p in problems] == [inside]
+    assert "a symlink (to " in problems[0].message
+
+
+def test_a_symlink_is_never_part_of_an_identical_republish(tmp_path):
+    target = tmp_path / "releases" / "legacy" / "1.0.0"
+    assert not publish.publish_release(target, _legacy_build, verify=False).already_published
+    assert publish.publish_release(target, _legacy_build, verify=False).already_published
+    (tmp_path / "outside").mkdir()
+    (target / "plots" / "more").symlink_to(tmp_path / "outside", target_is_directory=True)
+    with pytest.raises(publish.ReleaseExistsError, match="different content"):
+        publish.publish_release(target, _legacy_build, verify=False)
