@@ -22,6 +22,7 @@ from graspdata.checks.report import CheckReport
 from graspdata.release.layout import GRASPS_SCHEMA, ROW_GROUP_COLUMNS, SPLITS
 from graspdata.release.manifest_model import GraspManifest, Hand
 from graspdata.release.split import assign_splits, expected_counts, ratio_fractions, split_counts
+from graspdata.release.trials import expected_grasp_ids
 from graspdata.trial_params import SimParams
 
 QUATERNION_NORM_TOLERANCE = 1e-4
@@ -157,12 +158,19 @@ def check_part_schema(pf: pq.ParquetFile, part: str, report: CheckReport) -> boo
 
 
 def check_rules(table: pa.Table, part: str, report: CheckReport) -> None:
-    """Per-property rules of ``schemas/grasps.schema.json`` (null, enum, range, pattern)."""
+    """Per-property rules of ``schemas/grasps.schema.json`` (null, enum, range, pattern),
+    and the grasp id is made of its object and candidate index
+    (``graspdata.release.trials.read_trials`` holds the workdir to the same rule)."""
     for violation in rule_violations(table, GRASPS_SCHEMA, limit=_SHOWN):
         message = f"{violation.column} {violation.rule}"
         if violation.count > len(violation.rows):
             message += f" ({violation.count} rows)"
         _report_rows(report, "table-schemas", part, table, violation.rows[:1], message)
+    expected = expected_grasp_ids(table.column("object_id"), table.column("candidate_index"))
+    wrong = np.flatnonzero(flags(pc.not_equal(table.column("grasp_id"), expected)))
+    if wrong.size:
+        message = "grasp_id is not <object_id>-<candidate_index:06d> (the trials' rule)"
+        _report_rows(report, "table-schemas", part, table, wrong, message)
 
 
 def check_outcomes(table: pa.Table, part: str, include_failures: bool, report: CheckReport) -> None:

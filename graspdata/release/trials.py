@@ -100,6 +100,13 @@ def read_trial_counts(path: Path) -> TrialCounts:
     return TrialCounts(len(success), int(pc.sum(success).as_py() or 0))
 
 
+def expected_grasp_ids(object_id: Any, candidate_index: Any) -> pa.ChunkedArray:
+    """``<object_id>-<candidate_index:06d>`` per row (object_id: a column or one scalar):
+    the grasp id rule that trials and releases follow."""
+    index = pc.utf8_lpad(pc.cast(candidate_index, pa.string()), 6, "0")
+    return pc.binary_join_element_wise(object_id, index, "-")
+
+
 def read_trials(path: Path, object_id: str, expected_params_sha256: str) -> pa.Table:
     """One object's trials, checked against the contract and sorted by ``candidate_index``.
 
@@ -117,9 +124,7 @@ def read_trials(path: Path, object_id: str, expected_params_sha256: str) -> pa.T
     indices = table.column("candidate_index")
     if len(pc.unique(indices)) != table.num_rows:
         raise TrialsError(f"{path}: candidate_index values repeat")
-    expected_ids = pc.binary_join_element_wise(
-        object_id, pc.utf8_lpad(pc.cast(indices, pa.string()), 6, "0"), "-"
-    )
+    expected_ids = expected_grasp_ids(pa.scalar(object_id), indices)
     bad = pc.invert(pc.equal(table.column("grasp_id"), expected_ids))
     if pc.any(bad).as_py():
         first = table.column("grasp_id").filter(bad)[0].as_py()

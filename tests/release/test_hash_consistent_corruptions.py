@@ -311,6 +311,13 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         True,
     ),
     (
+        "a grasp id that is not its object's and candidate's",
+        _edit_grasps("grasp_id", _set_row(0, f"{OBJECT}-999999")),
+        "table-schemas",
+        "grasp_id is not <object_id>-<candidate_index:06d>",
+        True,
+    ),
+    (
         "a grasp id twice",
         _edit_grasps("grasp_id", _duplicate_grasp),
         "split-unique",
