@@ -39,6 +39,17 @@ def check_clouds(
     order = manifest.experience_order
     n_points = manifest.counts.points_per_cloud
     group = zarr.open_group(root / layout.CLOUDS, mode="r")
+    if group.metadata.zarr_format != layout.CLOUD_ZARR_FORMAT:
+        message = (
+            f"Zarr format {group.metadata.zarr_format}, the layout's is "
+            f"{layout.CLOUD_ZARR_FORMAT} (what the writer and the readers use)"
+        )
+        report.add("clouds", file, message)
+    extra = sorted(set(group.array_keys()) - set(layout.CLOUD_ARRAYS))
+    extra += sorted(f"{name}/" for name in group.group_keys())
+    if extra:
+        message = f"holds {extra}, not in the layout (arrays {list(layout.CLOUD_ARRAYS)} only)"
+        report.add("clouds", file, message)
     expected_shape = (len(order), n_points, 3)
     arrays = {}
     for name in (layout.CLOUD_POINTS, layout.CLOUD_NORMALS):

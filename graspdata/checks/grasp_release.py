@@ -52,7 +52,7 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("joint-couplings", "coupled joints follow their leaders (the hand's joint equalities)"),
     ("finite-values", "no NaN or Inf in the tables and clouds"),
     ("hand", "grasps name the manifest's hand, fingers, MuJoCo and trial parameters"),
-    ("clouds", "clouds.zarr arrays, shapes, chunks and object rows"),
+    ("clouds", "clouds.zarr: Zarr v3, exactly the layout's arrays, shapes, chunks, object rows"),
     ("assets", "meshes, hulls, MJCFs and the hand model needed to re-simulate"),
     ("data-card", "data_card.md has front matter, the datasheet sections and its plots"),
 )

@@ -19,7 +19,13 @@ import numpy as np
 import zarr
 from zarr.codecs import BloscCodec
 
-from graspdata.release.layout import CLOUD_NORMALS, CLOUD_OBJECT_ROW, CLOUD_POINTS, OBJECTS_TABLE
+from graspdata.release.layout import (
+    CLOUD_NORMALS,
+    CLOUD_OBJECT_ROW,
+    CLOUD_POINTS,
+    CLOUD_ZARR_FORMAT,
+    OBJECTS_TABLE,
+)
 
 # Experiences per chunk of points and normals (the stream's read window).
 CLOUD_CHUNK_OBJECTS = 32
@@ -51,7 +57,7 @@ def write_clouds(
                 f"{object_id}: cloud has shape {points.shape}/{normals.shape}, the release "
                 f"needs ({n_points}, 3) for every object (same objects.processing.point_count)"
             )
-    root = zarr.open_group(Path(path), mode="w-", zarr_format=3)
+    root = zarr.open_group(Path(path), mode="w-", zarr_format=CLOUD_ZARR_FORMAT)
     root.attrs.update(
         {
             "description": "complete surface point clouds of the kept objects, experience order",

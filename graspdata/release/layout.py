@@ -49,6 +49,8 @@ MANIFEST_SCHEMA = "manifest"
 CLOUD_POINTS = "points"
 CLOUD_NORMALS = "normals"
 CLOUD_OBJECT_ROW = "object_row"
+CLOUD_ARRAYS = (CLOUD_POINTS, CLOUD_NORMALS, CLOUD_OBJECT_ROW)  # and nothing else
+CLOUD_ZARR_FORMAT = 3
 
 
 def grasp_part_name(index: int) -> str:

@@ -105,6 +105,26 @@ def _edit_cloud(root: Path) -> None:
     save_manifest(root, load_manifest(root))
 
 
+def _extra_cloud_array(root: Path) -> None:
+    group = zarr.open_group(root / "clouds.zarr", mode="r+")
+    group.create_array("labels", shape=(2,), dtype="int32")[:] = [0, 1]
+    save_manifest(root, load_manifest(root))
+
+
+def _clouds_as_zarr_v2(root: Path) -> None:
+    """The same arrays, chunks and attributes, written as Zarr format 2."""
+    path = root / "clouds.zarr"
+    source = zarr.open_group(path, mode="r")
+    arrays = {name: (source[name][:], source[name].chunks) for name in source.array_keys()}
+    attrs = dict(source.attrs)
+    shutil.rmtree(path)
+    group = zarr.open_group(path, mode="w", zarr_format=2)
+    group.attrs.update(attrs)
+    for name, (values, chunks) in arrays.items():
+        group.create_array(name, shape=values.shape, chunks=chunks, dtype=values.dtype)[:] = values
+    save_manifest(root, load_manifest(root))
+
+
 def _truncate_asset(name: str) -> Callable[[Path], None]:
     """Cut OBJECT's ``name`` (a hull, the visual mesh) to 100 bytes, then rehash."""
 
@@ -382,6 +402,8 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     ("NaN in a cloud", _edit_cloud, "finite-values", "clouds.zarr", False),
+    ("an array the layout lacks", _extra_cloud_array, "clouds", "holds ['labels']", False),
+    ("clouds in Zarr format 2", _clouds_as_zarr_v2, "clouds", "Zarr format 2", False),
     ("a truncated collision hull", _truncate_asset("hull_*.stl"), "assets", "cannot load", False),
     ("a truncated visual mesh", _truncate_asset("mesh.obj"), "assets", "mesh.obj", False),
     (
