@@ -14,7 +14,15 @@ if TYPE_CHECKING:
     from graspdata.config import PipelineConfig
     from graspdata.runs.summary import PipelineSummary
 
-__all__ = ["console", "out", "fail", "error_text", "configure_logging", "State"]
+__all__ = [
+    "console",
+    "out",
+    "fail",
+    "error_text",
+    "configure_logging",
+    "refuse_release_output",
+    "State",
+]
 
 WorkdirOption = typer.Option(
     Path("graspdata-work"),
@@ -156,3 +164,16 @@ def error_text(error: BaseException) -> str:
     if isinstance(error, KeyError) and error.args:
         return str(error.args[0])
     return str(error)
+
+
+def refuse_release_output(path: Path) -> None:
+    """Exit 2 when ``path`` (a command's output) lies inside a published release."""
+    from graspdata.release.paths import release_containing
+
+    release = release_containing(path)
+    if release is not None:
+        raise fail(
+            f"{path}: inside the release {release}; a published release never changes, "
+            "write the output elsewhere",
+            code=2,
+        )

@@ -19,6 +19,7 @@ from graspdata.cli.common import (
     WorkdirOption,
     fail,
     out,
+    refuse_release_output,
     run_stage_command,
 )
 
@@ -214,6 +215,7 @@ def export_hdf5_command(
     """One ACRONYM-style HDF5 file per kept object (grasps/transforms, qualities, object)."""
     from graspdata.release.interop import InteropError, export_hdf5
 
+    refuse_release_output(out_dir)
     try:
         written = export_hdf5(release, out_dir)
     except InteropError as error:
@@ -231,6 +233,7 @@ def import_hdf5_command(
     from graspdata.release.grasp_files import write_grasp_table
     from graspdata.release.interop import InteropError, import_hdf5
 
+    refuse_release_output(target)
     paths = sorted(source.glob("*.h5")) if source.is_dir() else [source]
     try:
         table = import_hdf5(paths)

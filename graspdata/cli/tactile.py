@@ -17,6 +17,7 @@ from graspdata.cli.common import (
     error_text,
     fail,
     out,
+    refuse_release_output,
     run_stage_command,
 )
 
@@ -120,6 +121,7 @@ def show_command(
     from graspdata.tactile.show import find_trial, render_trial_png, tactile_releases
     from graspdata.tactile.stream import TactileReleaseError
 
+    refuse_release_output(png)
     try:
         candidates = [release] if release is not None else tactile_releases(releases)
         folder, _ = find_trial(candidates, trial_id)
@@ -139,6 +141,7 @@ def export_command(
     from graspdata.tactile.stream import TactileReleaseError
     from graspdata.tactile.tsinghua import export_tsinghua
 
+    refuse_release_output(out_dir)
     try:
         written = export_tsinghua(release, out_dir, split)
     except (TactileReleaseError, ValueError) as error:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-__all__ = ["listed_file_problem", "manifest_paths", "path_problem"]
+__all__ = ["listed_file_problem", "manifest_paths", "path_problem", "release_containing"]
 
 
 def path_problem(root: Path, relpath: str) -> str | None:
@@ -71,3 +71,23 @@ def manifest_paths(manifest: dict[str, Any]) -> list[tuple[str, str]]:
         if isinstance(block, dict) and key in block:
             named.append((f"{section}.{key}", block[key]))
     return [(where, p) for where, p in named if isinstance(p, str)]
+
+
+def release_containing(path: Path) -> Path | None:
+    """The release folder that ``path`` is in or is (a folder whose ``manifest.json`` names
+    a ``format_version``), or None: commands that write refuse such a path, since a
+    published release never changes."""
+    import json
+
+    here = Path(path).resolve()
+    for folder in (here, *here.parents):
+        manifest = folder / "manifest.json"
+        if not manifest.is_file():
+            continue
+        try:
+            data = json.loads(manifest.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(data, dict) and "format_version" in data:
+            return folder
+    return None

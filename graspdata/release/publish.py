@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from graspdata.atomic import sha256_bytes, staging_dir, write_bytes_atomic
+from graspdata.atomic import sha256_bytes, sha256_file, staging_dir, write_bytes_atomic
 from graspdata.release import layout
 from graspdata.release.manifest import list_files, manifest_bytes, release_symlinks
 
@@ -109,10 +109,19 @@ def _publish_or_confirm(staged: Path, target: Path, verify: bool, hint: str) -> 
     if target.exists():
         if not same_as_published(staged, target):
             built = sha256_bytes((staged / layout.MANIFEST).read_bytes())
+            published = target / layout.MANIFEST
+            same_manifest = published.is_file() and sha256_file(published) == built
+            detail = (
+                "its manifest is this build's, but its files no longer match that manifest "
+                "(changed after publishing: see graspdata check)"
+                if same_manifest
+                else f"published manifest sha256 "
+                f"{sha256_file(published)[:12] if published.is_file() else 'missing'}, "
+                f"this build's {built[:12]}"
+            )
             raise ReleaseExistsError(
                 f"{target}: version {target.name} is already published with different "
-                f"content (this build's manifest sha256 is {built[:12]}) and is immutable; "
-                f"{hint}"
+                f"content ({detail}) and is immutable; {hint}"
             )
         shutil.rmtree(staged)
         return True

@@ -7,6 +7,7 @@ import shutil
 
 from typer.testing import CliRunner
 
+from graspdata.checks import check_release
 from graspdata.cli.main import app
 from tests.release.corrupt import PART
 
@@ -110,3 +111,17 @@ def test_bad_options_are_one_line_errors(workdir, tmp_path):
     no_objects = _invoke("filter", "-w", str(tmp_path / "empty"))
     assert no_objects.exit_code == 2 and "no such workdir" in no_objects.output
     assert not (tmp_path / "empty").exists()  # a failed command creates no workdir
+
+
+def test_export_refuses_to_write_into_a_release(release_copy):
+    before = sorted(p.relative_to(release_copy) for p in release_copy.rglob("*"))
+    for args in (
+        ("export", "hdf5", str(release_copy), str(release_copy / "exported")),
+        ("export", "hdf5", str(release_copy), str(release_copy / "plots")),
+        ("import", "hdf5", str(release_copy), str(release_copy / "grasps" / "x.parquet")),
+    ):
+        result = _invoke(*args)
+        assert result.exit_code == 2, result.output
+        assert "inside the release" in result.output and "never changes" in result.output
+    assert sorted(p.relative_to(release_copy) for p in release_copy.rglob("*")) == before
+    assert check_release(release_copy).ok

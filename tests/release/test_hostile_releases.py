@@ -161,3 +161,13 @@ def test_a_symlink_is_never_part_of_an_identical_republish(tmp_path):
     (target / "plots" / "more").symlink_to(tmp_path / "outside", target_is_directory=True)
     with pytest.raises(publish.ReleaseExistsError, match="different content"):
         publish.publish_release(target, _legacy_build, verify=False)
+
+
+def test_a_republish_over_a_changed_release_says_its_files_changed(tmp_path):
+    """Same manifest bytes, a file edited after publishing: not "another build's hash"."""
+    target = tmp_path / "releases" / "legacy" / "1.0.0"
+    publish.publish_release(target, _legacy_build, verify=False)
+    with (target / "trial_params.json").open("a") as file:
+        file.write(" ")
+    with pytest.raises(publish.ReleaseExistsError, match="its files no longer match"):
+        publish.publish_release(target, _legacy_build, verify=False)
