@@ -28,13 +28,22 @@ from graspdata.release.manifest_model import (
 )
 from graspdata.release.trials import trial_params_problems
 from graspdata.schemas import table_problems
+from graspdata.trial_params import SimParams, sim_params_from_json
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schemas", "objects.parquet and grasps/part-*.parquet obey their schemas"),
-    ("outcomes", "success, failure_reason and the measured columns agree"),
+    (
+        "outcomes",
+        "success, failure_reason and the measured columns agree (drifts, contacts, "
+        "penetration by the trial's rules)",
+    ),
     ("counts", "object and grasp counts equal the manifest and objects.parquet"),
     ("split-ratios", "per-object split sizes follow the largest-remainder rule"),
-    ("split-unique", "no grasp appears twice, in particular not in two splits"),
+    ("split-rule", "each grasp is in the split the seeded split rule gives it"),
+    (
+        "split-unique",
+        "no grasp appears twice (by id or by candidate values), in particular not in two splits",
+    ),
     ("grasp-objects", "every grasp's object is in objects.parquet and kept"),
     ("experience-order", "the experience order is exactly the kept objects, indexed 0..n-1"),
     ("grasp-order", "grasps sorted by experience, split, candidate; row group per object, split"),
@@ -43,7 +52,7 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("joint-couplings", "coupled joints follow their leaders (the hand's joint equalities)"),
     ("finite-values", "no NaN or Inf in the tables and clouds"),
     ("hand", "grasps name the manifest's hand, fingers, MuJoCo and trial parameters"),
-    ("clouds", "clouds.zarr arrays, shapes, chunks and object rows"),
+    ("clouds", "clouds.zarr: Zarr v3, exactly the layout's arrays, shapes, chunks, object rows"),
     ("assets", "meshes, hulls, MJCFs and the hand model needed to re-simulate"),
     ("data-card", "data_card.md has front matter, the datasheet sections and its plots"),
 )
@@ -113,6 +122,7 @@ def _check_part(
     index: int,
     manifest: GraspManifest,
     keys: grasps.GraspKeys,
+    limits: tuple[SimParams, dict[str, float]] | None,
     report: CheckReport,
 ) -> bool:
     """Every per-file check of one part; False when its schema is too broken to go on."""
@@ -122,6 +132,8 @@ def _check_part(
     table = pf.read()
     grasps.check_rules(table, part, report)
     grasps.check_outcomes(table, part, manifest.split.include_failures, report)
+    if limits is not None:
+        grasps.check_measurements(table, part, *limits, report)
     grasps.check_quaternions(table, part, report)
     grasps.check_joints(table, part, manifest.hand, report)
     grasps.check_finite(table, part, report)
@@ -141,18 +153,19 @@ def _check_grasp_parts(
     for extra in sorted(set(on_disk) - set(parts)):
         report.add("counts", extra, "grasp file not in manifest layout.grasps")
     keys = grasps.GraspKeys()
+    limits = _outcome_limits(root, manifest, objects)
     readable = True
     for index, part in enumerate(parts):
         checked = False
         if (root / part).is_file():
             with report.guard("table-schemas", part):
-                checked = _check_part(root, part, index, manifest, keys, report)
+                checked = _check_part(root, part, index, manifest, keys, limits, report)
         if not checked:
             for check in _PER_PART_CHECKS:
                 report.skip(check, f"{part} is missing or unreadable")
         readable = readable and checked
     if not readable:
-        for check in ("counts", "split-ratios", "grasp-order"):
+        for check in ("counts", "split-ratios", "split-rule", "grasp-order"):
             report.skip(check, "a grasp part file is missing or unreadable")
     key_table = keys.table()
     with report.guard("split-unique", layout.GRASPS_DIR):
@@ -166,8 +179,28 @@ def _check_grasp_parts(
     if readable:
         with report.guard("counts", layout.GRASPS_DIR):
             grasps.check_counts_and_splits(key_table, objects, manifest, report)
+        with report.guard("split-rule", layout.GRASPS_DIR):
+            grasps.check_split_rule(key_table, manifest, parts, report)
         with report.guard("grasp-order", layout.GRASPS_DIR):
             grasps.check_order(key_table, objects, parts, report)
+
+
+def _outcome_limits(
+    root: Path, manifest: GraspManifest, objects: dict[str, dict[str, Any]] | None
+) -> tuple[SimParams, dict[str, float]] | None:
+    """The trial's thresholds (the release's trial_params.json) and each object's half
+    largest extent; None when they cannot be read (the hand check reports the file)."""
+    try:
+        payload = json.loads((root / manifest.simulation.trial_params).read_text())
+        params = sim_params_from_json(json.dumps(payload["params"]))
+    except Exception:  # noqa: BLE001 - an unreadable file is reported by the hand check
+        return None
+    half = {}
+    for object_id, record in (objects or {}).items():
+        extents = record.get("extents_m") or []
+        if extents and all(isinstance(e, int | float) for e in extents):
+            half[object_id] = 0.5 * max(extents)
+    return params, half
 
 
 def _check_object_counts(

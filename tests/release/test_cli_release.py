@@ -7,6 +7,7 @@ import shutil
 
 from typer.testing import CliRunner
 
+from graspdata.checks import check_release
 from graspdata.cli.main import app
 from tests.release.corrupt import PART
 
@@ -72,7 +73,7 @@ def test_filter_split_release_check_export_import_diff(workdir, tmp_path):
     checked = _invoke("check", str(release))
     assert checked.exit_code == 0 and f"{release}: ok" in checked.output
     report = json.loads(_invoke("check", str(release), "--json").output)
-    assert report["ok"] is True and len(report["checks"]) == 21
+    assert report["ok"] is True and len(report["checks"]) == 22
 
     exported = _invoke("export", "hdf5", str(release), str(tmp_path / "h5"))
     assert exported.exit_code == 0 and "wrote 3 files" in exported.output
@@ -110,3 +111,17 @@ def test_bad_options_are_one_line_errors(workdir, tmp_path):
     no_objects = _invoke("filter", "-w", str(tmp_path / "empty"))
     assert no_objects.exit_code == 2 and "no such workdir" in no_objects.output
     assert not (tmp_path / "empty").exists()  # a failed command creates no workdir
+
+
+def test_export_refuses_to_write_into_a_release(release_copy):
+    before = sorted(p.relative_to(release_copy) for p in release_copy.rglob("*"))
+    for args in (
+        ("export", "hdf5", str(release_copy), str(release_copy / "exported")),
+        ("export", "hdf5", str(release_copy), str(release_copy / "plots")),
+        ("import", "hdf5", str(release_copy), str(release_copy / "grasps" / "x.parquet")),
+    ):
+        result = _invoke(*args)
+        assert result.exit_code == 2, result.output
+        assert "inside the release" in result.output and "never changes" in result.output
+    assert sorted(p.relative_to(release_copy) for p in release_copy.rglob("*")) == before
+    assert check_release(release_copy).ok

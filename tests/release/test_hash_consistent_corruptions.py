@@ -48,6 +48,22 @@ def _edit_grasps(column: str, edit: Callable[[list], None]) -> Callable[[Path], 
     return corrupt
 
 
+def _edit_row(row: int, values: dict[str, object]) -> Callable[[Path], None]:
+    """Set several columns of row ``row`` of OBJECT's train row group, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        def change(table: pa.Table) -> pa.Table:
+            for column, value in values.items():
+                column_values = table.column(column).to_pylist()
+                column_values[row] = value(column_values[row]) if callable(value) else value
+                table = replace_column(table, column, column_values)
+            return table
+
+        rewrite_row_group(root, object_row_group(root, OBJECT), change)
+
+    return corrupt
+
+
 def _set_item(row: int, item: int, value: object) -> Callable[[list], None]:
     def edit(values: list) -> None:
         values[row][item] = value
@@ -86,6 +102,26 @@ def _edit_manifest(edit: Callable[[dict], None]) -> Callable[[Path], None]:
 def _edit_cloud(root: Path) -> None:
     points = zarr.open_array(root / "clouds.zarr" / "points", mode="r+")
     points[0, 0, 0] = np.nan
+    save_manifest(root, load_manifest(root))
+
+
+def _extra_cloud_array(root: Path) -> None:
+    group = zarr.open_group(root / "clouds.zarr", mode="r+")
+    group.create_array("labels", shape=(2,), dtype="int32")[:] = [0, 1]
+    save_manifest(root, load_manifest(root))
+
+
+def _clouds_as_zarr_v2(root: Path) -> None:
+    """The same arrays, chunks and attributes, written as Zarr format 2."""
+    path = root / "clouds.zarr"
+    source = zarr.open_group(path, mode="r")
+    arrays = {name: (source[name][:], source[name].chunks) for name in source.array_keys()}
+    attrs = dict(source.attrs)
+    shutil.rmtree(path)
+    group = zarr.open_group(path, mode="w", zarr_format=2)
+    group.attrs.update(attrs)
+    for name, (values, chunks) in arrays.items():
+        group.create_array(name, shape=values.shape, chunks=chunks, dtype=values.dtype)[:] = values
     save_manifest(root, load_manifest(root))
 
 
@@ -141,6 +177,48 @@ def _rename_joint(manifest: dict) -> None:
 
 def _grow_limit(manifest: dict) -> None:
     manifest["hand"]["joint_upper_rad"][5] = 3.0  # the model says 1.4835
+
+
+def _swap_train_and_test(root: Path) -> None:
+    """OBJECT's first train grasp and first test grasp trade splits: every count kept."""
+    file = pq.ParquetFile(root / PART)
+    groups = [file.read_row_group(i) for i in range(file.metadata.num_row_groups)]
+    train, test = object_row_group(root, OBJECT, "train"), object_row_group(root, OBJECT, "test")
+    a, b = groups[train].slice(0, 1), groups[test].slice(0, 1)
+    moved_a = replace_column(a, "split", ["test"])
+    moved_b = replace_column(b, "split", ["train"])
+    groups[train] = pa.concat_tables([groups[train].slice(1), moved_b])
+    groups[test] = pa.concat_tables([groups[test].slice(1), moved_a])
+    for i in (train, test):
+        groups[i] = groups[i].sort_by("candidate_index")
+    _write_groups(root, groups)
+
+
+def _leak_train_into_test(root: Path) -> None:
+    """OBJECT's first test grasp replaced by a copy of a train grasp (its id, index kept)."""
+    file = pq.ParquetFile(root / PART)
+    groups = [file.read_row_group(i) for i in range(file.metadata.num_row_groups)]
+    train, test = object_row_group(root, OBJECT, "train"), object_row_group(root, OBJECT, "test")
+    copy = groups[train].slice(0, 1)
+    original = groups[test].slice(0, 1)
+    for column in ("grasp_id", "candidate_index", "split"):
+        copy = replace_column(copy, column, original.column(column).to_pylist())
+    groups[test] = pa.concat_tables([copy, groups[test].slice(1)])
+    _write_groups(root, groups)
+
+
+def _write_groups(root: Path, groups: list[pa.Table]) -> None:
+    from graspdata.release.grasp_files import parquet_options
+
+    schema = groups[0].schema
+    with pq.ParquetWriter(root / PART, schema, **parquet_options(schema)) as writer:
+        for table in groups:
+            writer.write_table(table, row_group_size=max(table.num_rows, 1))
+    save_manifest(root, load_manifest(root))
+
+
+def _other_split_seed(manifest: dict) -> None:
+    manifest["split"]["seed"] += 1
 
 
 def _duplicate_grasp(values: list) -> None:
@@ -210,11 +288,82 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         True,
     ),
     (
+        "a success that drifted past the drop threshold while shaking",
+        _edit_grasps("object_drift_shake_m", _set_row(0, 0.5)),
+        "outcomes",
+        "success with object_drift_shake_m above trial_params drop_translation_m 0.02",
+        True,
+    ),
+    (
+        "a success that turned past the drop threshold under gravity",
+        _edit_grasps("object_drift_gravity_rad", _set_row(0, 3.0)),
+        "outcomes",
+        "object_drift_gravity_rad above trial_params drop_rotation_rad 0.2618",
+        True,
+    ),
+    (
+        "fewer contacts than the fingers' counts",
+        _edit_row(0, {"n_contacts": 0, "contacts_per_finger": lambda c: [1] * len(c)}),
+        "outcomes",
+        "n_contacts is below the sum of contacts_per_finger",
+        True,
+    ),
+    (
+        "a success that touches nothing",
+        _edit_row(
+            0,
+            {
+                "n_contacts": 0,
+                "contacts_per_finger": lambda c: [0] * len(c),
+                "object_drift_close_m": 0.0,
+                "object_drift_close_rad": 0.0,
+            },
+        ),
+        "outcomes",
+        "success without any contact",
+        True,
+    ),
+    (
+        "a penetration deeper than the object",
+        _edit_grasps("penetration_depth_m", _set_row(0, 5.0)),
+        "outcomes",
+        "penetration_depth_m deeper than half the object's largest extent",
+        True,
+    ),
+    (
+        "a grasp id that is not its object's and candidate's",
+        _edit_grasps("grasp_id", _set_row(0, f"{OBJECT}-999999")),
+        "table-schemas",
+        "grasp_id is not <object_id>-<candidate_index:06d>",
+        True,
+    ),
+    (
         "a grasp id twice",
         _edit_grasps("grasp_id", _duplicate_grasp),
         "split-unique",
         "",
         True,
+    ),
+    (
+        "a train and a test grasp that trade splits (counts kept)",
+        _swap_train_and_test,
+        "split-rule",
+        "the split rule (seed 3, assign_splits) puts it in",
+        True,
+    ),
+    (
+        "a test grasp that repeats a train grasp",
+        _leak_train_into_test,
+        "split-unique",
+        "the same candidate (pre-grasp pose and closing target) across splits train and test",
+        True,
+    ),
+    (
+        "the manifest's split seed",
+        _edit_manifest(_other_split_seed),
+        "split-rule",
+        "the split rule (seed 4, assign_splits)",
+        False,
     ),
     (
         "null inside an object's extents",
@@ -253,6 +402,8 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     ("NaN in a cloud", _edit_cloud, "finite-values", "clouds.zarr", False),
+    ("an array the layout lacks", _extra_cloud_array, "clouds", "holds ['labels']", False),
+    ("clouds in Zarr format 2", _clouds_as_zarr_v2, "clouds", "Zarr format 2", False),
     ("a truncated collision hull", _truncate_asset("hull_*.stl"), "assets", "cannot load", False),
     ("a truncated visual mesh", _truncate_asset("mesh.obj"), "assets", "mesh.obj", False),
     (
