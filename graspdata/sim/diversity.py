@@ -101,7 +101,8 @@ def diversity(
         "n_grasps": n,
         "grasp_types": dict(sorted(Counter(grasp_types).items())),
         "approach_coverage": len(set(cells.tolist())) / APPROACH_CELLS,
-        "joint_entropy_nats_mean": mean_entropy(entropies, entropy_joints(hand)) if n else 0.0,
+        # undefined without a grasp: 0 nats would say every grasp has the same θ
+        "joint_entropy_nats_mean": mean_entropy(entropies, entropy_joints(hand)) if n else None,
     }
 
 

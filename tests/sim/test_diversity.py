@@ -111,3 +111,9 @@ def test_the_mean_entropy_counts_a_coupled_joint_once(hand_name, independent):
     quaternions = np.tile([1.0, 0.0, 0.0, 0.0], (len(theta), 1))
     figures = diversity(["large_wrap"] * len(theta), quaternions, theta, hand)
     assert figures["joint_entropy_nats_mean"] == pytest.approx(per_joint[leader] / independent)
+
+
+def test_without_a_grasp_the_entropy_is_undefined_not_zero():
+    hand = get_hand("dlr_hit_2")
+    figures = diversity([], np.empty((0, 4)), np.empty((0, len(hand.joint_names))), hand)
+    assert figures["n_grasps"] == 0 and figures["joint_entropy_nats_mean"] is None
