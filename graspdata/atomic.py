@@ -203,18 +203,24 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_staging(parent: Path, name: str) -> list[Path]:
-    """Remove ``staging_dir`` folders for ``name`` left by dead processes of this host.
+def remove_stale_staging(parent: Path, name: str | None = None) -> list[Path]:
+    """Remove ``staging_dir`` folders for ``name`` (None: any name) left by dead processes
+    of this host.
 
     A build killed mid-way (SIGKILL, power loss) cannot clean up after itself; the next
-    build of the same name does. Folders of live processes, of other hosts, or not made
-    by ``staging_dir`` are left alone.
+    build of the same name does, and a publish into a release's folder does for all its
+    versions. Folders of live processes, of other hosts, or not made by ``staging_dir``
+    are left alone.
     """
     host = _owner().rsplit("-", 1)[0]
     removed = []
-    for path in Path(parent).glob(f".{glob.escape(name)}.*.tmp"):
-        owner = path.name[len(name) + 2 :].split(".", 1)[0]
-        owner_host, _, pid = owner.rpartition("-")
+    pattern = f".{glob.escape(name)}.*.tmp" if name is not None else ".*.tmp"
+    for path in Path(parent).glob(pattern):
+        # .<name>.<host>-<pid>.<random>.tmp: a name may hold dots (1.0.0), the rest not
+        parts = path.name.removesuffix(".tmp").rsplit(".", 2)
+        if len(parts) != 3 or (name is not None and parts[0] != f".{name}"):
+            continue
+        owner_host, _, pid = parts[1].rpartition("-")
         if owner_host != host or not pid.isdigit() or _alive(int(pid)):
             continue
         shutil.rmtree(path, ignore_errors=True)

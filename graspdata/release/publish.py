@@ -26,7 +26,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from graspdata.atomic import sha256_bytes, sha256_file, staging_dir, write_bytes_atomic
+from graspdata.atomic import (
+    remove_stale_staging,
+    sha256_bytes,
+    sha256_file,
+    staging_dir,
+    write_bytes_atomic,
+)
 from graspdata.release import layout
 from graspdata.release.manifest import list_files, manifest_bytes, release_symlinks
 
@@ -82,6 +88,7 @@ def publish_release(
     """Build a release with ``build`` and publish it as ``target`` (see the module doc)."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_staging(target.parent)  # every version's, not only this one's
     staged = staging_dir(target.parent, target.name)
     try:
         built = build(staged)

@@ -261,7 +261,7 @@ def test_a_killed_build_leaves_nothing_behind_the_next_build(object_workdir, tmp
     releases = tmp_path / "releases" / "testset"
     script = (
         "import sys, time; from pathlib import Path; from graspdata.atomic import staging_dir; "
-        "p = staging_dir(Path(sys.argv[1]), '1.0.0'); (p / 'half.parquet').write_bytes(b'x'); "
+        "p = staging_dir(Path(sys.argv[1]), '0.9.0'); (p / 'half.parquet').write_bytes(b'x'); "
         "print(p, flush=True); time.sleep(60)"
     )
     child = subprocess.Popen(
@@ -276,7 +276,7 @@ def test_a_killed_build_leaves_nothing_behind_the_next_build(object_workdir, tmp
     assert left.is_dir()
     work = copy_workdir(object_workdir, tmp_path / "work")
     summary = run_release_stage(work, release_config(), tmp_path / "releases", None)
-    assert not left.exists()  # the dead build's folder is gone
+    assert not left.exists()  # the dead build's folder is gone, though of another version
     assert live.is_dir() and foreign.is_dir()
     assert sorted(p.name for p in releases.iterdir()) == sorted(
         [summary.path.name, live.name, foreign.name]
