@@ -2,25 +2,33 @@
 
 The runner reads ``manifest.json``, finds the release's kind
 (:mod:`graspdata.release.kinds`) and runs, in this order: the kind's manifest rules,
-safe paths, every listed file present with its size and sha256, nothing unlisted, then
-the kind's content checks. When something a check needs is broken (no manifest, an
-unreadable table) the check is marked skipped with the reason instead of crashing, and
-the broken input is itself reported.
+the manifest's identity (its config hash, its folder), safe paths, every listed file
+present with its size and sha256, nothing unlisted, then the kind's content checks. When
+something a check needs is broken (no manifest, an unreadable table) the check is marked
+skipped with the reason instead of crashing, and the broken input is itself reported.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
+from graspdata.atomic import sha256_json
 from graspdata.checks.files import check_listed_files, check_paths
 from graspdata.checks.report import CheckReport
 from graspdata.release.kinds import KIND_MODULES, ReleaseKind, get_kind, kind_name
 from graspdata.release.layout import MANIFEST
+from graspdata.release.manifest_model import SEMVER
 
 INTEGRITY_CHECKS: tuple[tuple[str, str], ...] = (
     ("manifest-schema", "manifest.json obeys schemas/{schema}.schema.json"),
+    (
+        "manifest-identity",
+        "pipeline_config_sha256 is the sha256 of pipeline_config; a <name>/<version> "
+        "folder holds the manifest's name and version",
+    ),
     ("manifest-paths", "manifest paths are relative and stay inside the release"),
     ("files-present", "every file the manifest lists exists"),
     ("file-hashes", "file sizes and sha256 equal the manifest"),
@@ -44,6 +52,39 @@ def _read(root: Path) -> tuple[Any, str | None]:
         return None, f"not valid JSON ({type(error).__name__}: {str(error)[:200]})"
     except OSError as error:
         return None, f"cannot be read ({error})"
+
+
+def check_identity(root: Path, manifest: dict[str, Any], report: CheckReport) -> None:
+    """The manifest's provenance hash and its place, for every release kind.
+
+    ``pipeline_config_sha256`` is recomputed as the writers compute it
+    (:func:`graspdata.atomic.sha256_json`). Publishing puts a release at
+    ``RELEASES/<name>/<version>``, where readers and republishing look it up, so a folder
+    named by a semantic version must hold that version, and its parent folder's name must
+    be the release name. A copy under a folder that is not named by a version (``cp -r
+    releases/x/1.0.0 /tmp/mine``) is not held to its place.
+    """
+    config, claimed = manifest.get("pipeline_config"), manifest.get("pipeline_config_sha256")
+    if isinstance(config, dict) and isinstance(claimed, str):
+        actual = sha256_json(config)
+        if actual != claimed:
+            report.add(
+                "manifest-identity",
+                MANIFEST,
+                f"pipeline_config_sha256 {claimed[:12]}… is not the sha256 of pipeline_config "
+                f"({actual[:12]}…, canonical JSON)",
+            )
+    folder = root.resolve()
+    if not re.match(SEMVER, folder.name):
+        return
+    for key, where in (("version", folder.name), ("name", folder.parent.name)):
+        if manifest.get(key) != where:
+            report.add(
+                "manifest-identity",
+                MANIFEST,
+                f"{key} {manifest.get(key)!r}, but the release folder is "
+                f"{folder.parent.name}/{folder.name} (<name>/<version>)",
+            )
 
 
 def check_release(path: Path) -> CheckReport:
@@ -78,6 +119,8 @@ def check_release(path: Path) -> CheckReport:
         )
     for problem in kind.manifest_problems(manifest):
         report.add("manifest-schema", MANIFEST, problem)
+    with report.guard("manifest-identity", MANIFEST):
+        check_identity(root, manifest, report)
     safe: set[str] = set()
     with report.guard("manifest-paths", MANIFEST):
         safe = check_paths(root, manifest, report)

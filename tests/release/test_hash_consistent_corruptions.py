@@ -217,6 +217,10 @@ def _write_groups(root: Path, groups: list[pa.Table]) -> None:
     save_manifest(root, load_manifest(root))
 
 
+def _zero_config_sha(manifest: dict) -> None:
+    manifest["pipeline_config_sha256"] = "0" * 64
+
+
 def _other_split_seed(manifest: dict) -> None:
     manifest["split"]["seed"] += 1
 
@@ -366,6 +370,13 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     (
+        "a pipeline_config_sha256 that is not pipeline_config's",
+        _edit_manifest(_zero_config_sha),
+        "manifest-identity",
+        "pipeline_config_sha256 000000000000… is not the sha256 of pipeline_config",
+        False,
+    ),
+    (
         "null inside an object's extents",
         _edit_objects("extents_m", _set_item(0, 1, None)),
         "table-schemas",
@@ -461,6 +472,26 @@ def test_a_rehashed_corruption_fails_the_check_by_name(
     if names_grasp:
         assert any(p.grasp_id and p.grasp_id.startswith(OBJECT) for p in problems)
         assert any(p.file == PART for p in problems)
+
+
+def _rename(manifest: dict) -> None:
+    manifest["name"], manifest["version"] = "other", "9.9.9"
+
+
+def test_a_release_folder_holds_its_name_and_version(release, tmp_path):
+    """In a <name>/<version> folder the manifest must name both; a copy under another
+    (non-version) folder name is not held to its place."""
+    placed = Path(shutil.copytree(release, tmp_path / release.parent.name / release.name))
+    assert check_release(placed).ok
+    _edit_manifest(_rename)(placed)
+    messages = [str(p) for p in check_release(placed).problems_of("manifest-identity")]
+    folder = f"{release.parent.name}/{release.name}"
+    assert messages == [
+        f"manifest.json: version '9.9.9', but the release folder is {folder} (<name>/<version>)",
+        f"manifest.json: name 'other', but the release folder is {folder} (<name>/<version>)",
+    ]
+    copied = Path(shutil.copytree(placed, tmp_path / "my-copy"))
+    assert not check_release(copied).problems_of("manifest-identity")
 
 
 def test_there_are_at_least_fifteen_kinds():
