@@ -19,6 +19,7 @@ import pyarrow.parquet as pq
 from graspdata.checks import assets, grasps
 from graspdata.checks.columns import arrow_schema_problems
 from graspdata.checks.report import CheckReport
+from graspdata.config import ExperienceOrderConfig, FilterStageConfig
 from graspdata.release import layout
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.manifest_model import (
@@ -26,6 +27,7 @@ from graspdata.release.manifest_model import (
     GraspManifest,
     parse_grasp_manifest,
 )
+from graspdata.release.order import OrderError, experience_order, order_rule
 from graspdata.release.trials import trial_params_problems
 from graspdata.schemas import table_problems
 from graspdata.trial_params import SimParams, sim_params_from_json
@@ -45,7 +47,15 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
         "no grasp appears twice (by id or by candidate values), in particular not in two splits",
     ),
     ("grasp-objects", "every grasp's object is in objects.parquet and kept"),
-    ("experience-order", "the experience order is exactly the kept objects, indexed 0..n-1"),
+    (
+        "manifest-config",
+        "the manifest's name, version, filter and order rule are those its pipeline_config gives",
+    ),
+    (
+        "experience-order",
+        "the experience order is exactly the kept objects, indexed 0..n-1, in the order its "
+        "rule gives",
+    ),
     ("grasp-order", "grasps sorted by experience, split, candidate; row group per object, split"),
     ("quaternions", "wrist quaternions have unit norm"),
     ("joint-limits", "joint angles have the hand's length and lie inside its limits"),
@@ -114,6 +124,79 @@ def _check_experience_order(
         report.add(
             "experience-order", file, "rows do not start with the kept objects in experience order"
         )
+
+
+def _check_manifest_config(manifest: GraspManifest, report: CheckReport) -> None:
+    """What the writer derives from ``pipeline_config`` (``plan_release``): the name
+    (``release.name``, else the pipeline's), the version, the filter and the effective order
+    rule (:func:`graspdata.release.order.order_rule`). Sections a config lacks are skipped."""
+    config = manifest.pipeline_config
+    release = config.get("release")
+    pipeline = config.get("pipeline") if isinstance(config.get("pipeline"), dict) else {}
+    where = "manifest.json"
+    if isinstance(release, dict):
+        name = release.get("name") or pipeline.get("name")
+        claims = (
+            ("name", manifest.name, name),
+            ("version", manifest.version, release.get("version")),
+        )
+        for key, value, expected in claims:
+            if expected is not None and value != expected:
+                message = f"{key} {value!r}, pipeline_config gives {expected!r}"
+                report.add("manifest-config", where, message)
+        if isinstance(release.get("order"), dict):
+            ordering = ExperienceOrderConfig.model_validate(release["order"])
+            expected_rule = order_rule(ordering, pipeline.get("seed"))
+            if manifest.order.model_dump() != expected_rule:
+                message = (
+                    f"order {manifest.order.model_dump()}, pipeline_config.release.order "
+                    f"(pipeline seed {pipeline.get('seed')}) gives {expected_rule}"
+                )
+                report.add("manifest-config", where, message)
+    if isinstance(config.get("filter"), dict):
+        expected_filter = FilterStageConfig.model_validate(config["filter"]).model_dump(mode="json")
+        if manifest.filter.model_dump() != expected_filter:
+            message = f"filter {manifest.filter.model_dump()}, pipeline_config.filter gives "
+            report.add("manifest-config", where, message + str(expected_filter))
+
+
+def _check_order_rule(
+    manifest: GraspManifest, objects: dict[str, dict[str, Any]], report: CheckReport
+) -> None:
+    """The experience order is the one its rule gives (``experience_order``, the writer's
+    code): a ``sorted`` rule on the kept objects' column, a ``listed`` rule with the config's
+    ``object_ids``. The object table's own order (``listed`` without ids, and what
+    ``shuffle`` permutes) is not part of a release, so those orders are not recomputed."""
+    rule, order = manifest.order, list(manifest.experience_order)
+    release = manifest.pipeline_config.get("release")
+    ids = release.get("order", {}).get("object_ids") if isinstance(release, dict) else None
+    if not (rule.mode == "sorted" or (rule.mode == "listed" and ids)):
+        return
+    if set(order) != {oid for oid, row in objects.items() if row["kept"]}:
+        return  # reported by _check_experience_order
+    config = ExperienceOrderConfig(
+        mode=rule.mode,
+        column=rule.column,
+        descending=rule.descending,
+        object_ids=ids if rule.mode == "listed" else None,
+    )
+    try:
+        expected = experience_order([objects[oid] for oid in order], config, 0)
+    except OrderError as error:
+        report.add("experience-order", "manifest.json", f"the order rule does not apply: {error}")
+        return
+    if expected != order:
+        first = next(i for i, (a, b) in enumerate(zip(order, expected, strict=True)) if a != b)
+        what = (
+            f"sorted by {rule.column}{' descending' if rule.descending else ''}"
+            if rule.mode == "sorted"
+            else "listed by pipeline_config.release.order.object_ids"
+        )
+        message = (
+            f"experience_order is not {what} (manifest order): position {first} holds "
+            f"{order[first]}, the rule puts {expected[first]} there"
+        )
+        report.add("experience-order", "manifest.json", message, order[first])
 
 
 def _check_part(
@@ -248,6 +331,8 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
         for name, _ in CONTENT_CHECKS:
             report.skip(name, "manifest.json breaks its schema")
         return
+    with report.guard("manifest-config", "manifest.json"):
+        _check_manifest_config(manifest, report)
     objects = None
     with report.guard("table-schemas", layout.OBJECTS_TABLE):
         objects = _read_objects(root, report, manifest.format_version)
@@ -259,6 +344,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
             _check_object_counts(manifest, objects, report)
         with report.guard("experience-order", layout.OBJECTS_TABLE):
             _check_experience_order(manifest, objects, report)
+            _check_order_rule(manifest, objects, report)
         rows = {oid: i for i, oid in enumerate(objects)}
         with report.guard("clouds", layout.CLOUDS):
             assets.check_clouds(root, manifest, rows, report)

@@ -40,6 +40,18 @@ def experience_order(
     return _sorted(kept, config.column or "", config.descending)
 
 
+def order_rule(config: ExperienceOrderConfig, pipeline_seed: int | None) -> dict[str, Any]:
+    """The effective rule a release records as its manifest's ``order``: the shuffle seed
+    resolved (the pipeline seed where the order has none), no seed for other modes."""
+    seed = config.seed if config.seed is not None else pipeline_seed
+    return {
+        "mode": config.mode,
+        "column": config.column,
+        "descending": config.descending,
+        "seed": seed if config.mode == "shuffle" else None,
+    }
+
+
 def _explicit(listed: list[str], object_ids: list[str]) -> list[str]:
     kept = set(listed)
     if len(set(object_ids)) != len(object_ids):

@@ -27,7 +27,7 @@ from graspdata.hands import HandSpec, get_hand
 from graspdata.objects.table import read_records, table_path
 from graspdata.release import layout
 from graspdata.release.filter import FilterResult, ObjectDecision, filter_objects
-from graspdata.release.order import OrderError, experience_order
+from graspdata.release.order import OrderError, experience_order, order_rule
 from graspdata.release.split import SplitSettings, expected_counts
 from graspdata.release.trials import (
     TrialCounts,
@@ -195,12 +195,7 @@ def plan_release(workdir: Path, config: PipelineConfig, version: str | None = No
         object_rows=tuple(rows),
         filter_result=result,
         experience_order=tuple(order),
-        order_rule={
-            "mode": release.order.mode,
-            "column": release.order.column,
-            "descending": release.order.descending,
-            "seed": order_seed if release.order.mode == "shuffle" else None,
-        },
+        order_rule=order_rule(release.order, config.pipeline.seed),
         split=settings,
         max_rows_per_file=release.max_rows_per_file,
         hand=_trial_hand(workdir, order[0]),

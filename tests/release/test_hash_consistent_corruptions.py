@@ -221,6 +221,22 @@ def _zero_config_sha(manifest: dict) -> None:
     manifest["pipeline_config_sha256"] = "0" * 64
 
 
+def _claim_sorted_by_yield(manifest: dict) -> None:
+    manifest["order"] = {"mode": "sorted", "column": "yield", "descending": False, "seed": None}
+
+
+def _claim_shuffle(manifest: dict) -> None:
+    manifest["order"] = {"mode": "shuffle", "column": None, "descending": False, "seed": 1}
+
+
+def _raise_filter(manifest: dict) -> None:
+    manifest["filter"]["min_successes"] = 30
+
+
+def _rename_release(manifest: dict) -> None:
+    manifest["name"] = "other"
+
+
 def _other_split_seed(manifest: dict) -> None:
     manifest["split"]["seed"] += 1
 
@@ -377,6 +393,34 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     (
+        "an order rule the config does not give",
+        _edit_manifest(_claim_sorted_by_yield),
+        "manifest-config",
+        "pipeline_config.release.order (pipeline seed 3) gives {'mode': 'listed'",
+        False,
+    ),
+    (
+        "a shuffle seed the config does not give",
+        _edit_manifest(_claim_shuffle),
+        "manifest-config",
+        "'seed': 1}, pipeline_config.release.order",
+        False,
+    ),
+    (
+        "a filter the config does not give",
+        _edit_manifest(_raise_filter),
+        "manifest-config",
+        "filter {'min_successes': 30, 'min_yield': 0.0}, pipeline_config.filter gives",
+        False,
+    ),
+    (
+        "a release name the config does not give",
+        _edit_manifest(_rename_release),
+        "manifest-config",
+        "name 'other', pipeline_config gives 'testset'",
+        False,
+    ),
+    (
         "null inside an object's extents",
         _edit_objects("extents_m", _set_item(0, 1, None)),
         "table-schemas",
@@ -492,6 +536,32 @@ def test_a_release_folder_holds_its_name_and_version(release, tmp_path):
     ]
     copied = Path(shutil.copytree(placed, tmp_path / "my-copy"))
     assert not check_release(copied).problems_of("manifest-identity")
+
+
+@pytest.mark.parametrize("column", ["yield", "experience_index"])
+def test_a_sorted_order_is_recomputed_by_its_rule(release, tmp_path, column):
+    """Manifest and config both say sorted by ``column`` (hashes recomputed): the order must
+    be that sort. The fixture's yields are 0.5, 0.3, 0.7 in experience order (not sorted)."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+
+    def claim(manifest: dict) -> None:
+        rule = {"mode": "sorted", "column": column, "descending": False}
+        manifest["pipeline_config"]["release"]["order"].update(rule)
+        manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+        manifest["order"] = {**rule, "seed": None}
+
+    _edit_manifest(claim)(root)
+    report = check_release(root)
+    assert not report.problems_of("manifest-config")
+    messages = [str(p) for p in report.problems_of("experience-order")]
+    if column == "experience_index":
+        assert messages == []
+    else:
+        assert messages == [
+            "manifest.json: object mesh_boxes_flat_box: experience_order is not sorted by "
+            "yield (manifest order): position 0 holds mesh_boxes_flat_box, the rule puts "
+            "mesh_boxes_small_box there"
+        ]
 
 
 def test_there_are_at_least_fifteen_kinds():
