@@ -21,6 +21,7 @@ from graspdata.checks.columns import arrow_schema_problems
 from graspdata.checks.report import CheckReport
 from graspdata.config import ExperienceOrderConfig, FilterStageConfig
 from graspdata.release import layout
+from graspdata.release.filter import decide
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.manifest_model import (
     READABLE_MAJORS,
@@ -28,7 +29,7 @@ from graspdata.release.manifest_model import (
     parse_grasp_manifest,
 )
 from graspdata.release.order import OrderError, experience_order, order_rule
-from graspdata.release.trials import trial_params_problems
+from graspdata.release.trials import TrialCounts, trial_params_problems
 from graspdata.schemas import table_problems
 from graspdata.trial_params import SimParams, sim_params_from_json
 
@@ -39,7 +40,16 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
         "success, failure_reason and the measured columns agree (drifts, contacts, "
         "penetration by the trial's rules)",
     ),
-    ("counts", "object and grasp counts equal the manifest and objects.parquet"),
+    (
+        "counts",
+        "object and grasp counts equal the manifest and objects.parquet (per object: released "
+        "successes and failures, cloud points)",
+    ),
+    (
+        "filter-rule",
+        "each object is kept or dropped (and why) by the manifest's filter on its status and "
+        "counts; yield = n_success / n_candidates",
+    ),
     ("split-ratios", "per-object split sizes follow the largest-remainder rule"),
     ("split-rule", "each grasp is in the split the seeded split rule gives it"),
     (
@@ -307,6 +317,44 @@ def _check_object_counts(
             report.add("counts", "manifest.json", message)
 
 
+# yield is stored as float64 n_success / n_candidates
+YIELD_TOLERANCE = 1e-9
+
+
+def _check_filter_rule(
+    manifest: GraspManifest, objects: dict[str, dict[str, Any]], report: CheckReport
+) -> None:
+    """Every object's verdict is the filter's (:func:`graspdata.release.filter.decide`, the
+    filter stage's rule, with the manifest's thresholds) on its status and counts."""
+    config = FilterStageConfig(**manifest.filter.model_dump())
+    file = layout.OBJECTS_TABLE
+    points = manifest.counts.points_per_cloud
+    for object_id, row in objects.items():
+        n_candidates, n_success = row["n_candidates"], row["n_success"]
+        if n_success > n_candidates:
+            message = f"n_success {n_success} > n_candidates {n_candidates}"
+            report.add("filter-rule", file, message, object_id)
+        decision = decide(row, TrialCounts(n_candidates, n_success), config)
+        if (row["kept"], row["drop_reason"]) != (decision.kept, decision.drop_reason):
+            verdict = "kept" if row["kept"] else f"dropped ({row['drop_reason']})"
+            rule = "keeps it" if decision.kept else f"drops it ({decision.drop_reason})"
+            message = (
+                f"{verdict}, but the filter (min_successes {config.min_successes}, min_yield "
+                f"{config.min_yield:g}) on status {row['status']!r}, {n_success} successes of "
+                f"{n_candidates} candidates {rule}"
+            )
+            report.add("filter-rule", file, message, object_id)
+        expected, found = decision.yield_fraction, row["yield"]
+        if (expected is None) != (found is None) or (
+            expected is not None and abs(found - expected) > YIELD_TOLERANCE
+        ):
+            message = f"yield {found}, n_success / n_candidates = {n_success}/{n_candidates}"
+            report.add("filter-rule", file, message, object_id)
+        if row["kept"] and row["n_points"] != points:
+            message = f"n_points {row['n_points']}, the clouds hold {points} points per object"
+            report.add("counts", file, message, object_id)
+
+
 def _check_trial_params(root: Path, manifest: GraspManifest, report: CheckReport) -> None:
     """The shipped trial settings are intact and are the ones the grasps name."""
     relpath = manifest.simulation.trial_params
@@ -342,6 +390,8 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
     else:
         with report.guard("counts", layout.OBJECTS_TABLE):
             _check_object_counts(manifest, objects, report)
+        with report.guard("filter-rule", layout.OBJECTS_TABLE):
+            _check_filter_rule(manifest, objects, report)
         with report.guard("experience-order", layout.OBJECTS_TABLE):
             _check_experience_order(manifest, objects, report)
             _check_order_rule(manifest, objects, report)

@@ -545,6 +545,13 @@ def check_counts_and_splits(
             )
         n_s = sum(n for (_, ok), n in found.items() if ok)
         n_f = sum(n for (_, ok), n in found.items() if not ok)
+        released = [("n_success", record["n_success"], n_s, "successes")]
+        if split.include_failures:  # every candidate is released, as a success or a failure
+            released.append(("n_candidates", record["n_candidates"], n_s + n_f, "grasps"))
+        for column, recorded_n, held, what in released:
+            if recorded_n != held:
+                message = f"{column} = {recorded_n}, {held} {what} released"
+                report.add("counts", "objects.parquet", message, object_id)
         expected = list(expected_counts(n_s, n_f, fractions, stratified))
         if sizes != expected:
             report.add(

@@ -90,6 +90,21 @@ def _edit_objects(column: str, edit: Callable[[list], None]) -> Callable[[Path],
     return corrupt
 
 
+def _edit_object(column: str, value: object, object_id: str = OBJECT) -> Callable[[Path], None]:
+    """Set ``column`` of ``object_id``'s objects.parquet row (a callable: of its value)."""
+
+    def corrupt(root: Path) -> None:
+        ids = pq.read_table(root / "objects.parquet").column("object_id").to_pylist()
+        row = ids.index(object_id)
+
+        def edit(values: list) -> None:
+            values[row] = value(values[row]) if callable(value) else value
+
+        _edit_objects(column, edit)(root)
+
+    return corrupt
+
+
 def _edit_manifest(edit: Callable[[dict], None]) -> Callable[[Path], None]:
     def corrupt(root: Path) -> None:
         manifest = load_manifest(root)
@@ -231,6 +246,14 @@ def _claim_shuffle(manifest: dict) -> None:
 
 def _raise_filter(manifest: dict) -> None:
     manifest["filter"]["min_successes"] = 30
+
+
+def _raise_filter_everywhere(manifest: dict) -> None:
+    """min_successes 30 in the manifest and its config (hash recomputed): only the objects'
+    counts can show that the filter did not keep them."""
+    for block in (manifest["filter"], manifest["pipeline_config"]["filter"]):
+        block["min_successes"] = 30
+    manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
 
 
 def _rename_release(manifest: dict) -> None:
@@ -436,6 +459,48 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
     ),
     ("the manifest's grasp count", _edit_manifest(_bump_count), "counts", "counts.grasps", False),
     (
+        "an object's success count that is not its released successes",
+        _edit_object("n_success", lambda n: n - 1),
+        "counts",
+        "successes released",
+        False,
+    ),
+    (
+        "an object's yield that is not its successes / candidates",
+        _edit_object("yield", 0.9),
+        "filter-rule",
+        "yield 0.9, n_success / n_candidates = ",
+        False,
+    ),
+    (
+        "more successes than candidates",
+        _edit_object("n_candidates", 3),
+        "filter-rule",
+        "> n_candidates 3",
+        False,
+    ),
+    (
+        "a rejected object kept",
+        _edit_object("status", "rejected"),
+        "filter-rule",
+        "kept, but the filter (min_successes 1, min_yield 0) on status 'rejected'",
+        False,
+    ),
+    (
+        "a kept object below the filter's min_successes (the filter raised, its config too)",
+        _edit_manifest(_raise_filter_everywhere),
+        "filter-rule",
+        "drops it (too_few_successes)",
+        False,
+    ),
+    (
+        "an object's point count that is not its cloud's",
+        _edit_object("n_points", 7),
+        "counts",
+        "n_points 7, the clouds hold",
+        False,
+    ),
+    (
         "the experience order",
         _edit_manifest(_swap_order),
         "experience-order",
@@ -562,6 +627,17 @@ def test_a_sorted_order_is_recomputed_by_its_rule(release, tmp_path, column):
             "yield (manifest order): position 0 holds mesh_boxes_flat_box, the rule puts "
             "mesh_boxes_small_box there"
         ]
+
+
+def test_an_objects_candidates_are_its_released_grasps_when_failures_are(
+    release_with_failures, tmp_path
+):
+    root = Path(shutil.copytree(release_with_failures, tmp_path / "release"))
+    _edit_object("n_candidates", lambda n: n + 1)(root)
+    messages = [str(p) for p in check_release(root).problems_of("counts")]
+    assert any(
+        f"object {OBJECT}: n_candidates = " in m and "grasps released" in m for m in messages
+    )
 
 
 def test_there_are_at_least_fifteen_kinds():
