@@ -125,7 +125,8 @@ def check_assets(
                     message = f"references {name}, which is missing"
                     report.add("assets", f"{where}/{layout.MJCF_FILE}", message, object_id)
             if all((folder / name).is_file() for name in referenced):
-                check_object_model(folder / layout.MJCF_FILE, where, object_id, report)
+                mass = objects.get(object_id, {}).get("mass_kg")
+                check_object_model(folder / layout.MJCF_FILE, where, object_id, report, mass)
         if (folder / layout.MESH_FILE).is_file():
             check_object_mesh(folder / layout.MESH_FILE, where, object_id, report)
     if meshes.is_dir():
@@ -188,16 +189,33 @@ def check_hand_folder(
         report.add("assets", where, message)
 
 
-def check_object_model(mjcf: Path, where: str, object_id: str, report: CheckReport) -> None:
-    """MuJoCo compiles the object with its hulls, as replay and evaluation will (every
-    release kind that ships object folders checks them with this)."""
+# The MJCF writes the mass with 9 significant digits.
+MASS_RELATIVE_TOLERANCE = 1e-6
+
+
+def check_object_model(
+    mjcf: Path, where: str, object_id: str, report: CheckReport, mass_kg: float | None = None
+) -> None:
+    """MuJoCo compiles the object with its hulls, as replay and evaluation will, it has a
+    geom that collides (a hand cannot touch an object of visual geoms only), and its mass is
+    ``mass_kg`` where the object table gives one (every release kind that ships object
+    folders checks them with this)."""
     import mujoco
 
+    file = f"{where}/{mjcf.name}"
     try:
-        mujoco.MjModel.from_xml_path(str(mjcf))
+        model = mujoco.MjModel.from_xml_path(str(mjcf))
     except ValueError as error:
         message = f"MuJoCo cannot load it: {str(error).splitlines()[0]}"
-        report.add("assets", f"{where}/{mjcf.name}", message, object_id=object_id)
+        report.add("assets", file, message, object_id=object_id)
+        return
+    if not ((model.geom_contype != 0) | (model.geom_conaffinity != 0)).any():
+        message = "no geom collides (contype and conaffinity 0 on every geom): nothing to grasp"
+        report.add("assets", file, message, object_id=object_id)
+    mass = float(model.body_mass[1:].sum())
+    if mass_kg is not None and abs(mass - mass_kg) > MASS_RELATIVE_TOLERANCE * abs(mass_kg):
+        message = f"mass {mass:.6g} kg, objects.parquet mass_kg {mass_kg:.6g}"
+        report.add("assets", file, message, object_id=object_id)
 
 
 def check_object_mesh(mesh_path: Path, where: str, object_id: str, report: CheckReport) -> None:

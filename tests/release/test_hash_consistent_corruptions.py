@@ -9,6 +9,7 @@ here; the visual-tactile kind in ``tests/tactile/test_hash_consistent_corruption
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -149,6 +150,25 @@ def _truncate_asset(name: str) -> Callable[[Path], None]:
         save_manifest(root, load_manifest(root))
 
     return corrupt
+
+
+def _edit_mjcf(edit: Callable[[str], str]) -> Callable[[Path], None]:
+    """Rewrite OBJECT's object.xml with ``edit(text)``, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        path = root / "meshes" / OBJECT / "object.xml"
+        path.write_text(edit(path.read_text()))
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _heavier(text: str) -> str:
+    return re.sub(r'mass="([0-9.e-]+)"', lambda m: f'mass="{float(m[1]) * 1000:.9g}"', text)
+
+
+def _without_collision_geoms(text: str) -> str:
+    return re.sub(r'\s*<geom class="object_collision"[^>]*/>', "", text)
 
 
 def _edit_hand_file(name: str, edit: Callable[[dict], None] | None) -> Callable[[Path], None]:
@@ -526,6 +546,20 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
     ("clouds in Zarr format 2", _clouds_as_zarr_v2, "clouds", "Zarr format 2", False),
     ("a truncated collision hull", _truncate_asset("hull_*.stl"), "assets", "cannot load", False),
     ("a truncated visual mesh", _truncate_asset("mesh.obj"), "assets", "mesh.obj", False),
+    (
+        "an object MJCF 1000 times heavier than mass_kg",
+        _edit_mjcf(_heavier),
+        "assets",
+        f"meshes/{OBJECT}/object.xml: object {OBJECT}: mass ",
+        False,
+    ),
+    (
+        "an object MJCF without its collision geoms",
+        _edit_mjcf(_without_collision_geoms),
+        "assets",
+        "no geom collides",
+        False,
+    ),
     (
         "hand.json without its palm site",
         _edit_hand_file("hand.json", lambda data: data.pop("palm_site")),
