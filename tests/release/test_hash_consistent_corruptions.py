@@ -9,6 +9,7 @@ here; the visual-tactile kind in ``tests/tactile/test_hash_consistent_corruption
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -90,6 +91,21 @@ def _edit_objects(column: str, edit: Callable[[list], None]) -> Callable[[Path],
     return corrupt
 
 
+def _edit_object(column: str, value: object, object_id: str = OBJECT) -> Callable[[Path], None]:
+    """Set ``column`` of ``object_id``'s objects.parquet row (a callable: of its value)."""
+
+    def corrupt(root: Path) -> None:
+        ids = pq.read_table(root / "objects.parquet").column("object_id").to_pylist()
+        row = ids.index(object_id)
+
+        def edit(values: list) -> None:
+            values[row] = value(values[row]) if callable(value) else value
+
+        _edit_objects(column, edit)(root)
+
+    return corrupt
+
+
 def _edit_manifest(edit: Callable[[dict], None]) -> Callable[[Path], None]:
     def corrupt(root: Path) -> None:
         manifest = load_manifest(root)
@@ -134,6 +150,25 @@ def _truncate_asset(name: str) -> Callable[[Path], None]:
         save_manifest(root, load_manifest(root))
 
     return corrupt
+
+
+def _edit_mjcf(edit: Callable[[str], str]) -> Callable[[Path], None]:
+    """Rewrite OBJECT's object.xml with ``edit(text)``, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        path = root / "meshes" / OBJECT / "object.xml"
+        path.write_text(edit(path.read_text()))
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _heavier(text: str) -> str:
+    return re.sub(r'mass="([0-9.e-]+)"', lambda m: f'mass="{float(m[1]) * 1000:.9g}"', text)
+
+
+def _without_collision_geoms(text: str) -> str:
+    return re.sub(r'\s*<geom class="object_collision"[^>]*/>', "", text)
 
 
 def _edit_hand_file(name: str, edit: Callable[[dict], None] | None) -> Callable[[Path], None]:
@@ -215,6 +250,34 @@ def _write_groups(root: Path, groups: list[pa.Table]) -> None:
         for table in groups:
             writer.write_table(table, row_group_size=max(table.num_rows, 1))
     save_manifest(root, load_manifest(root))
+
+
+def _zero_config_sha(manifest: dict) -> None:
+    manifest["pipeline_config_sha256"] = "0" * 64
+
+
+def _claim_sorted_by_yield(manifest: dict) -> None:
+    manifest["order"] = {"mode": "sorted", "column": "yield", "descending": False, "seed": None}
+
+
+def _claim_shuffle(manifest: dict) -> None:
+    manifest["order"] = {"mode": "shuffle", "column": None, "descending": False, "seed": 1}
+
+
+def _raise_filter(manifest: dict) -> None:
+    manifest["filter"]["min_successes"] = 30
+
+
+def _raise_filter_everywhere(manifest: dict) -> None:
+    """min_successes 30 in the manifest and its config (hash recomputed): only the objects'
+    counts can show that the filter did not keep them."""
+    for block in (manifest["filter"], manifest["pipeline_config"]["filter"]):
+        block["min_successes"] = 30
+    manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+
+
+def _rename_release(manifest: dict) -> None:
+    manifest["name"] = "other"
 
 
 def _other_split_seed(manifest: dict) -> None:
@@ -366,6 +429,41 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     (
+        "a pipeline_config_sha256 that is not pipeline_config's",
+        _edit_manifest(_zero_config_sha),
+        "manifest-identity",
+        "pipeline_config_sha256 000000000000… is not the sha256 of pipeline_config",
+        False,
+    ),
+    (
+        "an order rule the config does not give",
+        _edit_manifest(_claim_sorted_by_yield),
+        "manifest-config",
+        "pipeline_config.release.order (pipeline seed 3) gives {'mode': 'listed'",
+        False,
+    ),
+    (
+        "a shuffle seed the config does not give",
+        _edit_manifest(_claim_shuffle),
+        "manifest-config",
+        "'seed': 1}, pipeline_config.release.order",
+        False,
+    ),
+    (
+        "a filter the config does not give",
+        _edit_manifest(_raise_filter),
+        "manifest-config",
+        "filter {'min_successes': 30, 'min_yield': 0.0}, pipeline_config.filter gives",
+        False,
+    ),
+    (
+        "a release name the config does not give",
+        _edit_manifest(_rename_release),
+        "manifest-config",
+        "name 'other', pipeline_config gives 'testset'",
+        False,
+    ),
+    (
         "null inside an object's extents",
         _edit_objects("extents_m", _set_item(0, 1, None)),
         "table-schemas",
@@ -380,6 +478,48 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     ("the manifest's grasp count", _edit_manifest(_bump_count), "counts", "counts.grasps", False),
+    (
+        "an object's success count that is not its released successes",
+        _edit_object("n_success", lambda n: n - 1),
+        "counts",
+        "successes released",
+        False,
+    ),
+    (
+        "an object's yield that is not its successes / candidates",
+        _edit_object("yield", 0.9),
+        "filter-rule",
+        "yield 0.9, n_success / n_candidates = ",
+        False,
+    ),
+    (
+        "more successes than candidates",
+        _edit_object("n_candidates", 3),
+        "filter-rule",
+        "> n_candidates 3",
+        False,
+    ),
+    (
+        "a rejected object kept",
+        _edit_object("status", "rejected"),
+        "filter-rule",
+        "kept, but the filter (min_successes 1, min_yield 0) on status 'rejected'",
+        False,
+    ),
+    (
+        "a kept object below the filter's min_successes (the filter raised, its config too)",
+        _edit_manifest(_raise_filter_everywhere),
+        "filter-rule",
+        "drops it (too_few_successes)",
+        False,
+    ),
+    (
+        "an object's point count that is not its cloud's",
+        _edit_object("n_points", 7),
+        "counts",
+        "n_points 7, the clouds hold",
+        False,
+    ),
     (
         "the experience order",
         _edit_manifest(_swap_order),
@@ -406,6 +546,20 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
     ("clouds in Zarr format 2", _clouds_as_zarr_v2, "clouds", "Zarr format 2", False),
     ("a truncated collision hull", _truncate_asset("hull_*.stl"), "assets", "cannot load", False),
     ("a truncated visual mesh", _truncate_asset("mesh.obj"), "assets", "mesh.obj", False),
+    (
+        "an object MJCF 1000 times heavier than mass_kg",
+        _edit_mjcf(_heavier),
+        "assets",
+        f"meshes/{OBJECT}/object.xml: object {OBJECT}: mass ",
+        False,
+    ),
+    (
+        "an object MJCF without its collision geoms",
+        _edit_mjcf(_without_collision_geoms),
+        "assets",
+        "no geom collides",
+        False,
+    ),
     (
         "hand.json without its palm site",
         _edit_hand_file("hand.json", lambda data: data.pop("palm_site")),
@@ -461,6 +615,59 @@ def test_a_rehashed_corruption_fails_the_check_by_name(
     if names_grasp:
         assert any(p.grasp_id and p.grasp_id.startswith(OBJECT) for p in problems)
         assert any(p.file == PART for p in problems)
+
+
+def _rename(manifest: dict) -> None:
+    manifest["name"], manifest["version"] = "other", "9.9.9"
+
+
+def test_a_release_folder_holds_its_version(release, tmp_path):
+    """In a folder named by a version the manifest must hold it; the parent's name and a
+    copy under another (non-version) folder name are not held to the release's place."""
+    placed = Path(shutil.copytree(release, tmp_path / "kept-as-v1" / release.name))
+    assert check_release(placed).ok
+    _edit_manifest(_rename)(placed)
+    messages = [str(p) for p in check_release(placed).problems_of("manifest-identity")]
+    assert messages == [f"manifest.json: version '9.9.9', but the release folder is {release.name}"]
+    copied = Path(shutil.copytree(placed, tmp_path / "my-copy"))
+    assert not check_release(copied).problems_of("manifest-identity")
+
+
+@pytest.mark.parametrize("column", ["yield", "experience_index"])
+def test_a_sorted_order_is_recomputed_by_its_rule(release, tmp_path, column):
+    """Manifest and config both say sorted by ``column`` (hashes recomputed): the order must
+    be that sort. The fixture's yields are 0.5, 0.3, 0.7 in experience order (not sorted)."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+
+    def claim(manifest: dict) -> None:
+        rule = {"mode": "sorted", "column": column, "descending": False}
+        manifest["pipeline_config"]["release"]["order"].update(rule)
+        manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+        manifest["order"] = {**rule, "seed": None}
+
+    _edit_manifest(claim)(root)
+    report = check_release(root)
+    assert not report.problems_of("manifest-config")
+    messages = [str(p) for p in report.problems_of("experience-order")]
+    if column == "experience_index":
+        assert messages == []
+    else:
+        assert messages == [
+            "manifest.json: object mesh_boxes_flat_box: experience_order is not sorted by "
+            "yield (manifest order): position 0 holds mesh_boxes_flat_box, the rule puts "
+            "mesh_boxes_small_box there"
+        ]
+
+
+def test_an_objects_candidates_are_its_released_grasps_when_failures_are(
+    release_with_failures, tmp_path
+):
+    root = Path(shutil.copytree(release_with_failures, tmp_path / "release"))
+    _edit_object("n_candidates", lambda n: n + 1)(root)
+    messages = [str(p) for p in check_release(root).problems_of("counts")]
+    assert any(
+        f"object {OBJECT}: n_candidates = " in m and "grasps released" in m for m in messages
+    )
 
 
 def test_there_are_at_least_fifteen_kinds():
