@@ -7,8 +7,9 @@ import shutil
 
 from typer.testing import CliRunner
 
-from graspdata.checks import check_release
+from graspdata.checks import check_release, kind_checks
 from graspdata.cli.main import app
+from graspdata.release.kinds import get_kind
 from tests.release.corrupt import PART
 
 runner = CliRunner()
@@ -73,7 +74,8 @@ def test_filter_split_release_check_export_import_diff(workdir, tmp_path):
     checked = _invoke("check", str(release))
     assert checked.exit_code == 0 and f"{release}: ok" in checked.output
     report = json.loads(_invoke("check", str(release), "--json").output)
-    assert report["ok"] is True and len(report["checks"]) == 22
+    names = [name for name, _ in kind_checks(get_kind("grasps"))]
+    assert report["ok"] is True and [c["name"] for c in report["checks"]] == names
 
     exported = _invoke("export", "hdf5", str(release), str(tmp_path / "h5"))
     assert exported.exit_code == 0 and "wrote 3 files" in exported.output
