@@ -264,7 +264,7 @@ def _check_grasp_parts(
     with report.guard("split-unique", layout.GRASPS_DIR):
         grasps.check_unique(key_table, parts, report)
     if objects is None:
-        for check in ("counts", "split-ratios", "grasp-objects", "grasp-order"):
+        for check in ("counts", "split-ratios", "split-rule", "grasp-objects", "grasp-order"):
             report.skip(check, "objects.parquet is missing or unreadable")
         return
     with report.guard("grasp-objects", layout.GRASPS_DIR):
@@ -385,7 +385,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
     with report.guard("table-schemas", layout.OBJECTS_TABLE):
         objects = _read_objects(root, report, manifest.format_version)
     if objects is None:
-        for check in ("experience-order", "clouds", "assets"):
+        for check in ("filter-rule", "experience-order", "clouds", "assets"):
             report.skip(check, "objects.parquet is missing or unreadable")
     else:
         with report.guard("counts", layout.OBJECTS_TABLE):

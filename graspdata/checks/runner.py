@@ -20,7 +20,6 @@ from graspdata.checks.files import check_listed_files, check_paths
 from graspdata.checks.report import CheckReport
 from graspdata.release.kinds import KIND_MODULES, ReleaseKind, get_kind, kind_name
 from graspdata.release.layout import MANIFEST
-from graspdata.release.manifest_model import SEMVER
 
 INTEGRITY_CHECKS: tuple[tuple[str, str], ...] = (
     ("manifest-schema", "manifest.json obeys schemas/{schema}.schema.json"),
@@ -75,7 +74,7 @@ def check_identity(root: Path, manifest: dict[str, Any], report: CheckReport) ->
                 f"({actual[:12]}…, canonical JSON)",
             )
     folder = root.resolve()
-    if not re.match(SEMVER, folder.name):
+    if not re.fullmatch(r"\d+\.\d+\.\d+", folder.name):  # 1.0.0-backup: a copy's name
         return
     if manifest.get("version") != folder.name:
         report.add(

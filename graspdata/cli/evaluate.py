@@ -13,6 +13,7 @@ from graspdata.cli.common import (
     WorkersOption,
     fail,
     out,
+    refuse_release_output,
     run_command,
 )
 
@@ -54,6 +55,7 @@ def evaluate_command(
     from graspdata.evaluation.stage import check_inputs
     from graspdata.runs.evaluate import evaluation_stages
 
+    refuse_release_output(out_dir)
     files = [*predictions, *compare]
     for path in (*files, objects):
         if not path.exists():

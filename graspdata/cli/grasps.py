@@ -16,6 +16,7 @@ from graspdata.cli.common import (
     error_text,
     fail,
     out,
+    refuse_release_output,
     run_stage_command,
 )
 
@@ -210,6 +211,7 @@ def show_grasp(
     from graspdata.hands.spec import load_hand_spec
     from graspdata.sim.render import render_grasp_png
 
+    refuse_release_output(png)
     found = _find_grasp(source, grasp_id)
     record = found.record
     prefix = "pregrasp_" if pregrasp or record["wrist_translation"] is None else ""

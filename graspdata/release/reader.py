@@ -115,7 +115,11 @@ class Experience:
         wanted = list(columns) if columns is not None else None
         if not groups:  # an empty split: no row group, but the schema still holds
             return part.schema_arrow.empty_table().select(wanted or part.schema_arrow.names)
-        return part.read_row_groups(groups, columns=wanted)
+        try:
+            return part.read_row_groups(groups, columns=wanted)
+        except (OSError, pa.ArrowException) as error:
+            where = self.release.root / self.grasps_file
+            raise ReleaseFormatError(unreadable_chunk(where, self.object_id, error)) from None
 
 
 @dataclass(frozen=True)

@@ -121,7 +121,11 @@ def test_export_refuses_to_write_into_a_release(release_copy):
         ("export", "hdf5", str(release_copy), str(release_copy / "exported")),
         ("export", "hdf5", str(release_copy), str(release_copy / "plots")),
         ("import", "hdf5", str(release_copy), str(release_copy / "grasps" / "x.parquet")),
-    ):
+        ("evaluate", str(release_copy / "none.parquet"), "--objects", str(release_copy),
+         "--out", str(release_copy / "eval")),
+        ("show", "grasp", "any-000000", "--from", str(release_copy),
+         "--png", str(release_copy / "plots" / "penetration_depth.png")),
+    ):  # fmt: skip
         result = _invoke(*args)
         assert result.exit_code == 2, result.output
         assert "inside the release" in result.output and "never changes" in result.output

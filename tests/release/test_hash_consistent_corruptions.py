@@ -629,8 +629,9 @@ def test_a_release_folder_holds_its_version(release, tmp_path):
     _edit_manifest(_rename)(placed)
     messages = [str(p) for p in check_release(placed).problems_of("manifest-identity")]
     assert messages == [f"manifest.json: version '9.9.9', but the release folder is {release.name}"]
-    copied = Path(shutil.copytree(placed, tmp_path / "my-copy"))
-    assert not check_release(copied).problems_of("manifest-identity")
+    for name in ("my-copy", "1.0.0-backup"):  # copies' names, not versions it claims
+        copied = Path(shutil.copytree(placed, tmp_path / name))
+        assert not check_release(copied).problems_of("manifest-identity")
 
 
 @pytest.mark.parametrize("column", ["yield", "experience_index"])
@@ -708,3 +709,10 @@ def test_the_stream_names_the_right_grasp_in_a_table_of_several_chunks(release):
     expected = damaged.column("grasp_id")[1].as_py()
     with pytest.raises(NullItemError, match=f"grasp {expected}: joint_angles has a null item"):
         check_null_items(table)
+
+
+def test_checks_that_need_the_object_table_are_skipped_without_it(release, tmp_path):
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    (root / "objects.parquet").unlink()
+    status = {c["name"]: c["status"] for c in check_release(root).to_json()["checks"]}
+    assert status["split-rule"] == status["filter-rule"] == "skipped"  # not "passed"

@@ -155,6 +155,16 @@ def test_a_damaged_page_fails_its_read_by_its_checksum_naming_the_file(copy):
     _flip_bit(part, column.data_page_offset + column.total_compressed_size // 2)
     with pytest.raises(ReleaseFormatError, match=r"part-00000.parquet: data of .* cannot be read"):
         list(ExperienceStream(copy, batch_size=64, shuffle=False))
+    experience = open_release(copy).experiences()[0]
+    with pytest.raises(ReleaseFormatError, match=r"part-00000.parquet: data of .* cannot be read"):
+        experience.read_grasps()
+
+
+def test_every_zarr_array_checksums_its_chunks(copy):
+    for meta in (copy / "clouds.zarr").rglob("zarr.json"):
+        payload = json.loads(meta.read_text())
+        if payload["node_type"] == "array":
+            assert [c["name"] for c in payload["codecs"]][-1] == "crc32c", meta
 
 
 def test_a_damaged_cloud_chunk_fails_its_read_by_its_checksum(copy):
