@@ -420,4 +420,5 @@ RELEASE_KIND = ReleaseKind(
     manifest_problems=_manifest_problems,
     check_content=_check_content,
     readable_majors=READABLE_MAJORS,
+    checksums_since="3.2.0",
 )

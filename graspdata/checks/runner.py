@@ -3,9 +3,10 @@
 The runner reads ``manifest.json``, finds the release's kind
 (:mod:`graspdata.release.kinds`) and runs, in this order: the kind's manifest rules,
 the manifest's identity (its config hash, its folder), safe paths, every listed file
-present with its size and sha256, nothing unlisted, then the kind's content checks. When
-something a check needs is broken (no manifest, an unreadable table) the check is marked
-skipped with the reason instead of crashing, and the broken input is itself reported.
+present with its size and sha256, nothing unlisted, the checksums inside the data files,
+then the kind's content checks. When something a check needs is broken (no manifest, an
+unreadable table) the check is marked skipped with the reason instead of crashing, and the
+broken input is itself reported.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any
 from graspdata.atomic import sha256_json
 from graspdata.checks.files import check_listed_files, check_paths
 from graspdata.checks.report import CheckReport
+from graspdata.release.integrity import parquet_columns_without_crc, zarr_array_lacks_crc
 from graspdata.release.kinds import KIND_MODULES, ReleaseKind, get_kind, kind_name
 from graspdata.release.layout import MANIFEST
 from graspdata.release.manifest_model import SEMVER
@@ -33,6 +35,11 @@ INTEGRITY_CHECKS: tuple[tuple[str, str], ...] = (
     ("files-present", "every file the manifest lists exists"),
     ("file-hashes", "file sizes and sha256 equal the manifest"),
     ("unlisted-files", "every file of the release is listed in the manifest; no symlinks"),
+    (
+        "checksums",
+        "from the format that puts them there, every Parquet table has CRC32 page checksums "
+        "and every Zarr array a crc32c codec",
+    ),
 )
 
 
@@ -85,6 +92,43 @@ def check_identity(root: Path, manifest: dict[str, Any], report: CheckReport) ->
         )
 
 
+def _version(text: str) -> tuple[int, ...] | None:
+    match = re.match(r"^(\d+)\.(\d+)\.(\d+)", text)
+    return tuple(int(part) for part in match.groups()) if match else None
+
+
+def check_checksums(
+    root: Path, manifest: dict[str, Any], kind: ReleaseKind, safe: set[str], report: CheckReport
+) -> None:
+    """A release of a format that carries checksums (``kind.checksums_since``) has them in
+    every listed Parquet table (its pages' CRC32) and Zarr array (a crc32c codec): a file
+    rewritten without them reads, but a flipped bit in it reaches a trainer as a value."""
+    version = _version(str(manifest.get("format_version", "")))
+    since = _version(kind.checksums_since or "")
+    if version is None or since is None or version < since:
+        return
+    for relpath in sorted(safe):
+        path = root / relpath
+        if not path.is_file() or path.is_symlink():
+            continue  # reported by files-present and unlisted-files
+        if relpath.endswith(".parquet"):
+            missing = parquet_columns_without_crc(path)
+            if missing:
+                message = (
+                    f"Parquet pages without CRC32 checksums (columns {missing[:3]}"
+                    f"{'…' if len(missing) > 3 else ''}); format {manifest['format_version']} "
+                    "writes them (graspdata.release.integrity.PARQUET_WRITE)"
+                )
+                report.add("checksums", relpath, message)
+        elif path.name == "zarr.json" and any(p.endswith(".zarr") for p in Path(relpath).parts):
+            if zarr_array_lacks_crc(json.loads(path.read_text())):
+                message = (
+                    f"Zarr array without the crc32c codec; format {manifest['format_version']} "
+                    "writes it after Blosc (graspdata.release.integrity.zarr_chunk_codecs)"
+                )
+                report.add("checksums", relpath, message)
+
+
 def check_release(path: Path) -> CheckReport:
     """Run every check of its kind on the release folder ``path``."""
     root = Path(path)
@@ -124,5 +168,7 @@ def check_release(path: Path) -> CheckReport:
         safe = check_paths(root, manifest, report)
     with report.guard("file-hashes", MANIFEST):
         check_listed_files(root, manifest, safe, report)
+    with report.guard("checksums", MANIFEST):
+        check_checksums(root, manifest, kind, safe, report)
     kind.check_content(root, manifest, report)
     return report

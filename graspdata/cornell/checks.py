@@ -207,4 +207,5 @@ RELEASE_KIND = ReleaseKind(
     content_checks=CONTENT_CHECKS,
     manifest_problems=lambda payload: parse_cornell_manifest(payload)[1],
     check_content=_check_content,
+    checksums_since="1.1.0",
 )

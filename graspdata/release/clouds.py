@@ -77,7 +77,11 @@ def write_clouds(
                 [np.asarray(cloud[index], dtype=np.float32) for cloud in block]
             )
     rows = root.create_array(
-        CLOUD_OBJECT_ROW, shape=(len(clouds),), chunks=(len(clouds),), dtype="int32"
+        CLOUD_OBJECT_ROW,
+        shape=(len(clouds),),
+        chunks=(len(clouds),),
+        dtype="int32",
+        compressors=zarr_chunk_codecs(),
     )
     rows[:] = np.asarray(object_rows, dtype=np.int32)
     return n_points

@@ -33,3 +33,88 @@ def zarr_chunk_codecs() -> tuple[BloscCodec, Crc32cCodec]:
 def read_parquet(path: Path, **options: Any) -> pa.Table:
     """A whole release table, its page checksums verified."""
     return pq.read_table(path, **PARQUET_READ, **options)
+
+
+# Thrift compact protocol: a field header's low nibble 5 is an i32 (PageHeader fields 1-4).
+_THRIFT_I32 = 5
+# PageHeader field 4 is the optional CRC32 of the page; 1-3 (type and sizes) precede it.
+_PAGE_HEADER_CRC_FIELD = 4
+_PAGE_HEADER_PEEK = 64  # bytes: three i32 varints and the CRC fit in 21
+
+
+def _varint(data: bytes, at: int) -> tuple[int, int]:
+    value = shift = 0
+    while True:
+        byte = data[at]
+        at += 1
+        value |= (byte & 0x7F) << shift
+        shift += 7
+        if not byte & 0x80:
+            return value, at
+
+
+def _page_header_has_crc(data: bytes) -> bool | None:
+    """Whether the Thrift-encoded Parquet page header starting ``data`` carries its CRC
+    field; None when the bytes are not a page header's start."""
+    at = field = 0
+    try:
+        while True:
+            header = data[at]
+            at += 1
+            delta, kind = header >> 4, header & 0x0F
+            if header == 0:  # the struct ends: no CRC
+                return False
+            if delta:
+                field += delta
+            else:
+                zigzag, at = _varint(data, at)
+                field = (zigzag >> 1) ^ -(zigzag & 1)
+            if field == _PAGE_HEADER_CRC_FIELD:
+                return True
+            if field > _PAGE_HEADER_CRC_FIELD:
+                return False
+            if kind != _THRIFT_I32:
+                return None
+            _, at = _varint(data, at)
+    except IndexError:
+        return None
+
+
+def parquet_columns_without_crc(path: Path) -> list[str]:
+    """The columns of ``path`` whose first page carries no CRC32 (pyarrow's metadata says
+    nothing of page checksums, so each column's first page header of the first row group is
+    read: a few bytes per column). A writer sets checksums for all pages or none."""
+    metadata = pq.ParquetFile(path).metadata
+    if metadata.num_row_groups == 0 or metadata.row_group(0).num_rows == 0:
+        return []
+    group = metadata.row_group(0)
+    missing = []
+    with path.open("rb") as file:
+        for index in range(group.num_columns):
+            column = group.column(index)
+            offset = column.data_page_offset
+            if column.has_dictionary_page and column.dictionary_page_offset:
+                offset = min(offset, column.dictionary_page_offset)
+            file.seek(offset)
+            if not _page_header_has_crc(file.read(_PAGE_HEADER_PEEK)):
+                missing.append(column.path_in_schema)
+    return missing
+
+
+def _codec_names(codecs: Any) -> set[str]:
+    """Every codec's name in a Zarr v3 ``codecs`` list, sharding's inner codecs included."""
+    names: set[str] = set()
+    for codec in codecs if isinstance(codecs, list) else []:
+        if isinstance(codec, dict):
+            names.add(str(codec.get("name")))
+            configuration = codec.get("configuration")
+            if isinstance(configuration, dict):
+                names |= _codec_names(configuration.get("codecs"))
+    return names
+
+
+def zarr_array_lacks_crc(metadata: Any) -> bool:
+    """Whether a parsed Zarr v3 ``zarr.json`` is an array's without the crc32c codec."""
+    if not isinstance(metadata, dict) or metadata.get("node_type") != "array":
+        return False
+    return Crc32cCodec().to_dict()["name"] not in _codec_names(metadata.get("codecs"))

@@ -41,7 +41,8 @@ class ReleaseKind:
     ``manifest_problems`` lists every way a parsed ``manifest.json`` breaks the kind's
     manifest rules (``schema`` names the published JSON Schema); ``check_content`` runs
     the kind's content checks (``content_checks``: name, description) into the report,
-    after the runner has checked the manifest, its paths and the listed files.
+    after the runner has checked the manifest, its paths and the listed files. From format
+    ``checksums_since`` on, every Parquet page and Zarr chunk of the kind carries a checksum.
     """
 
     name: str
@@ -51,6 +52,8 @@ class ReleaseKind:
     manifest_problems: Callable[[dict[str, Any]], list[str]]
     check_content: Callable[[Path, dict[str, Any], CheckReport], None]
     readable_majors: tuple[int, ...] = ()  # default: the major of ``format_version``
+    # the first format whose data files carry checksums (graspdata.release.integrity)
+    checksums_since: str | None = None
 
     def __post_init__(self) -> None:
         if not self.readable_majors:

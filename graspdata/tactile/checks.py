@@ -450,4 +450,5 @@ RELEASE_KIND = ReleaseKind(
     content_checks=CONTENT_CHECKS,
     manifest_problems=lambda manifest: parse_tactile_manifest(manifest)[1],
     check_content=_check_content,
+    checksums_since="1.1.0",
 )

@@ -157,7 +157,10 @@ def _write_zarr(
                     attributes={"axes": ["trial", *axes], "unit": unit},
                 )
             time_s = root.create_array(
-                layout.TIME_ARRAY, shape=shard[layout.TIME_ARRAY].shape, dtype="float64"
+                layout.TIME_ARRAY,
+                shape=shard[layout.TIME_ARRAY].shape,
+                dtype="float64",
+                compressors=zarr_chunk_codecs(),
             )
             time_s[:] = shard[layout.TIME_ARRAY]
             time_s.attrs.update({"unit": "s", "axes": ["time"]})

@@ -16,6 +16,7 @@ from graspdata.checks import check_release, kind_checks
 from graspdata.cornell.reader import open_cornell
 from graspdata.cornell.stage import cornell_benchmarks_dir, cornell_data_dir
 from graspdata.cornell.stream import benchmark_experiences
+from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.kinds import get_kind
 from tests.release.corrupt import load_manifest, save_manifest
 
@@ -67,7 +68,8 @@ def _edit_table(edit: Callable[[list[dict]], list[dict]]) -> Callable[[Path], No
     def corrupt(root: Path) -> None:
         path = root / "benchmarks" / BENCHMARK / "tasks.parquet"
         table = pq.read_table(path)
-        pq.write_table(pa.Table.from_pylist(edit(table.to_pylist()), schema=table.schema), path)
+        rows = pa.Table.from_pylist(edit(table.to_pylist()), schema=table.schema)
+        pq.write_table(rows, path, **PARQUET_WRITE)
         save_manifest(root, load_manifest(root))
 
     return corrupt

@@ -9,6 +9,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata.checks import check_release, kind_checks
+from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.kinds import get_kind
 from tests.release.corrupt import (
     PART,
@@ -172,7 +173,9 @@ def test_grasps_of_a_dropped_object_and_a_wrong_order_are_named(release_copy):
     table = pq.read_table(release_copy / "objects.parquet")
     kept = table.column("kept").to_pylist()
     kept[0] = False
-    pq.write_table(replace_column(table, "kept", kept), release_copy / "objects.parquet")
+    pq.write_table(
+        replace_column(table, "kept", kept), release_copy / "objects.parquet", **PARQUET_WRITE
+    )
     save_manifest(release_copy, load_manifest(release_copy))
     dropped = check_release(release_copy).problems_of("grasp-objects")
     assert dropped[0].object_id == "mesh_boxes_flat_box"

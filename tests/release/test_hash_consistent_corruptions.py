@@ -22,6 +22,7 @@ import zarr
 
 from graspdata.atomic import sha256_json
 from graspdata.checks import check_release
+from graspdata.release.integrity import PARQUET_WRITE, zarr_chunk_codecs
 from graspdata.stream import ReleaseFormatError, open_release
 from tests.release.corrupt import (
     PART,
@@ -85,10 +86,32 @@ def _edit_objects(column: str, edit: Callable[[list], None]) -> Callable[[Path],
         table = pq.read_table(path)
         values = table.column(column).to_pylist()
         edit(values)
-        pq.write_table(replace_column(table, column, values), path)
+        pq.write_table(replace_column(table, column, values), path, **PARQUET_WRITE)
         save_manifest(root, load_manifest(root))
 
     return corrupt
+
+
+def _objects_without_page_checksums(root: Path) -> None:
+    """objects.parquet rewritten as it was, by a plain ``pq.write_table`` (no page CRCs)."""
+    path = root / "objects.parquet"
+    pq.write_table(pq.read_table(path), path, compression="zstd")
+    save_manifest(root, load_manifest(root))
+
+
+def _cloud_without_crc32c(root: Path) -> None:
+    """clouds.zarr/points rewritten with the same values and chunks, Blosc only."""
+    group = zarr.open_group(root / "clouds.zarr", mode="r+")
+    source = group["points"]
+    values, chunks, attrs = source[:], source.chunks, dict(source.attrs)
+    (blosc, _) = zarr_chunk_codecs()
+    del group["points"]
+    array = group.create_array(
+        "points", shape=values.shape, chunks=chunks, dtype=values.dtype, compressors=[blosc]
+    )
+    array[:] = values
+    array.attrs.update(attrs)
+    save_manifest(root, load_manifest(root))
 
 
 def _edit_object(column: str, value: object, object_id: str = OBJECT) -> Callable[[Path], None]:
@@ -294,6 +317,20 @@ def _shrink_train(values: list) -> None:
 
 # (kind, corruption, check that must fail, words its message must hold, names a grasp)
 CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
+    (
+        "objects.parquet rewritten without page checksums",
+        _objects_without_page_checksums,
+        "checksums",
+        "objects.parquet: Parquet pages without CRC32 checksums",
+        False,
+    ),
+    (
+        "a cloud array rewritten without crc32c",
+        _cloud_without_crc32c,
+        "checksums",
+        "clouds.zarr/points/zarr.json: Zarr array without the crc32c codec",
+        False,
+    ),
     (
         "null inside joint_angles",
         _edit_grasps("joint_angles", _set_item(0, 2, None)),

@@ -13,6 +13,7 @@ import pytest
 import zarr
 
 from graspdata.checks import check_release
+from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.manifest import list_files, manifest_bytes
 from tests.release.corrupt import replace_column
 
@@ -34,7 +35,7 @@ def _tactile_table(column: str, edit: Callable[[list], None]) -> Callable[[Path]
         table = pq.read_table(path)
         values = table.column(column).to_pylist()
         edit(values)
-        pq.write_table(replace_column(table, column, values), path)
+        pq.write_table(replace_column(table, column, values), path, **PARQUET_WRITE)
         _rehash_tactile(root)
 
     return corrupt
@@ -64,7 +65,7 @@ def _trials_table(edit: Callable[[list[dict]], None]) -> Callable[[Path], None]:
         table = pq.read_table(path)
         rows = table.to_pylist()
         edit(rows)
-        pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), path)
+        pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), path, **PARQUET_WRITE)
         _rehash_tactile(root)
 
     return corrupt
@@ -166,7 +167,22 @@ def _unknown_solver(payload: dict) -> None:
     payload["params"]["solver"] = "fast"
 
 
+def _trials_without_page_checksums(root: Path) -> None:
+    """trials.parquet rewritten as it was, by a plain ``pq.write_table`` (no page CRCs)."""
+    from graspdata.tactile import layout
+
+    path = root / layout.TRIALS_TABLE
+    pq.write_table(pq.read_table(path), path, compression="zstd")
+    _rehash_tactile(root)
+
+
 TACTILE_CASES = [
+    (
+        "trials.parquet rewritten without page checksums",
+        _trials_without_page_checksums,
+        "checksums",
+        "trials.parquet: Parquet pages without CRC32 checksums",
+    ),
     (
         "a tactile trial's success label",
         _tactile_table("success", _flip),

@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 from graspdata.checks import check_release
 from graspdata.cli.main import app
 from graspdata.executors import InlineExecutor
+from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.manifest import list_files, manifest_bytes
 from graspdata.tactile import layout
 from graspdata.tactile.run import run_tactile_stage
@@ -114,7 +115,7 @@ def test_a_changed_label_or_array_fails_the_checks(tactile_release, tmp_path):
         table = table.set_column(
             index, table.schema.field(name), pa.array(values, table.schema.field(name).type)
         )
-    pq.write_table(table, broken / layout.TRIALS_TABLE, compression="zstd")
+    pq.write_table(table, broken / layout.TRIALS_TABLE, **PARQUET_WRITE)
     group = zarr.open_group(broken / layout.TRIALS_ZARR, mode="r+")
     group["tactile"][0, 0, 0] = np.nan
     manifest = json.loads((broken / layout.MANIFEST).read_text())
