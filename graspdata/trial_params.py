@@ -267,3 +267,26 @@ def _is_number(value: object, kind: str) -> bool:
     if kind == "int" and not isinstance(value, int):
         return False
     return math.isfinite(value)
+
+
+def settings_differences(
+    expected: Any, found: Any, overrides: dict[str, Any], added: frozenset[str] = ADDED_FIELDS
+) -> list[str]:
+    """How a stored settings object ``found`` (the parsed ``params`` of a parameters file)
+    differs from ``expected`` (``SimParams`` or ``TactileProtocol``, a config section's
+    ``overrides`` applied to the defaults), one ``key stored, config gives`` per key. A
+    field added later (``added``) that ``found`` lacks and ``overrides`` does not set is
+    not a difference: the file was written before the field, which then meant its earlier
+    behaviour."""
+    if not isinstance(found, dict):
+        return ["not an object"]
+    wanted = json.loads(expected.to_json())
+    problems = []
+    for key in sorted(set(wanted) | set(found)):
+        if key in added and key not in found and key not in overrides:
+            continue
+        stored, given = found.get(key, "absent"), wanted.get(key, "absent")
+        if stored != given:
+            where = "overridden" if key in overrides else "default"
+            problems.append(f"{key} {stored!r}, the config gives {given!r} ({where})")
+    return problems

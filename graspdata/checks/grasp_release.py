@@ -19,7 +19,7 @@ import pyarrow.parquet as pq
 from graspdata.checks import assets, grasps
 from graspdata.checks.columns import arrow_schema_problems
 from graspdata.checks.report import CheckReport
-from graspdata.config import ExperienceOrderConfig, FilterStageConfig
+from graspdata.config import ExperienceOrderConfig, FilterStageConfig, SimulateStageConfig
 from graspdata.release import layout
 from graspdata.release.filter import decide
 from graspdata.release.kinds import ReleaseKind
@@ -31,7 +31,7 @@ from graspdata.release.manifest_model import (
 from graspdata.release.order import OrderError, experience_order, order_rule
 from graspdata.release.trials import TrialCounts, trial_params_problems
 from graspdata.schemas import table_problems
-from graspdata.trial_params import SimParams, sim_params_from_json
+from graspdata.trial_params import SimParams, settings_differences, sim_params_from_json
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schemas", "objects.parquet and grasps/part-*.parquet obey their schemas"),
@@ -59,7 +59,8 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("grasp-objects", "every grasp's object is in objects.parquet and kept"),
     (
         "manifest-config",
-        "the manifest's name, version, filter and order rule are those its pipeline_config gives",
+        "the manifest's name, version, filter, order rule and trial_params.json are those its "
+        "pipeline_config gives",
     ),
     (
         "experience-order",
@@ -168,6 +169,25 @@ def _check_manifest_config(manifest: GraspManifest, report: CheckReport) -> None
         if manifest.filter.model_dump() != expected_filter:
             message = f"filter {manifest.filter.model_dump()}, pipeline_config.filter gives "
             report.add("manifest-config", where, message + str(expected_filter))
+
+
+def _check_simulate_config(root: Path, manifest: GraspManifest, report: CheckReport) -> None:
+    """The trial settings shipped (``trial_params.json``) are the ones the recorded
+    ``simulate`` section gives: its ``params`` applied to the ``SimParams`` defaults, as
+    ``SimulateStageConfig.sim_params`` did when the trials ran. A config without a simulate
+    section (format 2.x), or one this version cannot parse, is not compared."""
+    section = manifest.pipeline_config.get("simulate")
+    if not isinstance(section, dict):
+        return
+    try:
+        config = SimulateStageConfig.model_validate(section)
+        payload = json.loads((root / manifest.simulation.trial_params).read_text())
+    except (ValueError, OSError):
+        return  # an unreadable file is reported by the hand check
+    stored = payload.get("params") if isinstance(payload, dict) else None
+    for problem in settings_differences(config.sim_params(), stored, config.params):
+        message = f"params.{problem}: not what pipeline_config.simulate.params gives"
+        report.add("manifest-config", manifest.simulation.trial_params, message)
 
 
 def _check_order_rule(
@@ -381,6 +401,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
         return
     with report.guard("manifest-config", "manifest.json"):
         _check_manifest_config(manifest, report)
+        _check_simulate_config(root, manifest, report)
     objects = None
     with report.guard("table-schemas", layout.OBJECTS_TABLE):
         objects = _read_objects(root, report, manifest.format_version)

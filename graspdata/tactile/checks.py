@@ -36,6 +36,7 @@ from graspdata.tactile import layout
 from graspdata.tactile.conditions import object_conditions
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
 from graspdata.tactile.protocol import tactile_params_problems
+from graspdata.trial_params import ADDED_FIELDS, settings_differences
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schema", "trials.parquet obeys schemas/tactile-trials.schema.json"),
@@ -49,7 +50,11 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("arrays", "trials.zarr arrays: names, shapes, dtypes, one chunk per trial, trial order"),
     ("finite-values", "sequences are finite; tactile forces and depth are non-negative"),
     ("labels", "drop times, slip onsets and outcomes agree with the recorded displacement"),
-    ("assets", "meshes, MJCFs, the sensorised hand and the protocol file"),
+    (
+        "assets",
+        "meshes, MJCFs, the sensorised hand and the protocol file (the protocol and params "
+        "its pipeline_config gives)",
+    ),
     ("data-card", "data_card.md has front matter, the datasheet sections and its plots"),
 )
 _TIME_TOLERANCE_S = 1e-6
@@ -397,6 +402,32 @@ def _check_params_file(root: Path, manifest: TactileManifest, report: CheckRepor
         or payload["params_sha256"] != manifest.protocol.params_sha256
     ):
         report.add("assets", file, "hashes != manifest protocol hashes")
+    if not problems:
+        _check_params_config(payload, manifest, file, report)
+
+
+def _check_params_config(
+    payload: dict[str, Any], manifest: TactileManifest, file: str, report: CheckReport
+) -> None:
+    """The protocol and physics the file holds are those the recorded ``tactile`` section
+    gives (its ``protocol`` and ``params`` overrides on the defaults, as the stage resolved
+    them). A config without that section, or one this version cannot parse, is skipped."""
+    from graspdata.config import TactileStageConfig
+
+    section = manifest.pipeline_config.get("tactile")
+    if not isinstance(section, dict):
+        return
+    try:
+        config = TactileStageConfig.model_validate(section)
+    except ValueError:
+        return
+    for key, expected, overrides, added in (
+        ("protocol", config.tactile_protocol(), config.protocol, frozenset()),
+        ("params", config.sim_params(), config.params, ADDED_FIELDS),
+    ):
+        for problem in settings_differences(expected, payload[key], overrides, added):
+            message = f"{key}.{problem}: not what pipeline_config.tactile.{key} gives"
+            report.add("assets", file, message)
 
 
 def _check_content(root: Path, data: dict[str, Any], report: CheckReport) -> None:

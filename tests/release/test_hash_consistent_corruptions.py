@@ -24,6 +24,7 @@ from graspdata.atomic import sha256_json
 from graspdata.checks import check_release
 from graspdata.release.integrity import PARQUET_WRITE, zarr_chunk_codecs
 from graspdata.stream import ReleaseFormatError, open_release
+from graspdata.trial_params import sim_params_from_json
 from tests.release.corrupt import (
     PART,
     load_manifest,
@@ -220,6 +221,31 @@ def _drop_a_setting(root: Path) -> None:
     save_manifest(root, load_manifest(root))
 
 
+def _trial_params_not_the_configs(root: Path) -> None:
+    """trial_params.json's friction changed and its hash put everywhere it is named (the
+    file, the manifest, every grasp), while pipeline_config.simulate.params keeps the
+    defaults (the fixture's config has no simulate section: the quickstart's, recorded)."""
+    path = root / "trial_params.json"
+    payload = json.loads(path.read_text())
+    payload["params"]["friction"] = [1.5, 0.005, 0.0001]
+    payload["params_sha256"] = sim_params_from_json(json.dumps(payload["params"])).params_hash()
+    path.write_text(json.dumps(payload))
+    for part in load_manifest(root)["layout"]["grasps"]:
+        for group in range(pq.ParquetFile(root / part).metadata.num_row_groups):
+
+            def change(table: pa.Table) -> pa.Table:
+                return replace_column(
+                    table, "params_sha256", [payload["params_sha256"]] * table.num_rows
+                )
+
+            rewrite_row_group(root, group, change, part)
+    manifest = load_manifest(root)
+    manifest["simulation"]["params_sha256"] = payload["params_sha256"]
+    manifest["pipeline_config"]["simulate"] = {"audit_trials": 0, "params": {}, "penetration": True}
+    manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+    save_manifest(root, manifest)
+
+
 def _bump_count(manifest: dict) -> None:
     manifest["counts"]["grasps"]["train"] += 1
 
@@ -317,6 +343,14 @@ def _shrink_train(values: list) -> None:
 
 # (kind, corruption, check that must fail, words its message must hold, names a grasp)
 CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
+    (
+        "trial_params.json not the simulate section's",
+        _trial_params_not_the_configs,
+        "manifest-config",
+        "trial_params.json: params.friction [1.5, 0.005, 0.0001], the config gives "
+        "[0.8, 0.005, 0.0001] (default)",
+        False,
+    ),
     (
         "objects.parquet rewritten without page checksums",
         _objects_without_page_checksums,

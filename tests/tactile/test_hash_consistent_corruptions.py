@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 import zarr
 
+from graspdata.atomic import sha256_json
 from graspdata.checks import check_release
 from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.manifest import list_files, manifest_bytes
@@ -176,7 +177,26 @@ def _trials_without_page_checksums(root: Path) -> None:
     _rehash_tactile(root)
 
 
+def _tactile_config_protocol(root: Path) -> None:
+    """pipeline_config.tactile.protocol says a 0.7 s hold (its sha256 recomputed); the
+    release's tactile_params.json holds the 0.5 s it was run with."""
+    from graspdata.tactile import layout
+
+    path = root / layout.MANIFEST
+    manifest = json.loads(path.read_text())
+    manifest["pipeline_config"]["tactile"]["protocol"]["hold_s"] = 0.7
+    manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+    path.write_bytes(manifest_bytes(manifest))
+    _rehash_tactile(root)
+
+
 TACTILE_CASES = [
+    (
+        "tactile_params.json not the tactile section's",
+        _tactile_config_protocol,
+        "assets",
+        "tactile_params.json: protocol.hold_s 0.5, the config gives 0.7 (overridden)",
+    ),
     (
         "trials.parquet rewritten without page checksums",
         _trials_without_page_checksums,
