@@ -63,6 +63,11 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
         "pipeline_config gives",
     ),
     (
+        "label-audit",
+        "the label audit's counts lie within its sample and the release's trials, its fractions "
+        "are their ratios, its timesteps and seed the trials' and the pipeline's",
+    ),
+    (
         "experience-order",
         "the experience order is exactly the kept objects, indexed 0..n-1, in the order its "
         "rule gives",
@@ -375,6 +380,90 @@ def _check_filter_rule(
             report.add("counts", file, message, object_id)
 
 
+# the audit's fractions are float64 ratios of its counts
+FRACTION_TOLERANCE = 1e-9
+
+
+def _check_label_audit(
+    root: Path,
+    manifest: GraspManifest,
+    objects: dict[str, dict[str, Any]] | None,
+    report: CheckReport,
+) -> None:
+    """``simulation.label_audit`` agrees with itself and with the release, as the simulate
+    stage computes it (``run_label_audit``): ``min(audit_trials, trials)`` trials sampled
+    with the pipeline seed, re-run at half the timestep (``audit_params``), full-label
+    agreement within success agreement, each fraction its count over ``n_trials``; the hold
+    test on at most ``audit_trials`` successes, its fractions its counts over ``n_grasps``."""
+    audit = manifest.simulation.label_audit
+    if audit is None:
+        return
+    problems: list[str] = []
+
+    def ratio(name: str, value: float | None, count: int | None, total: int, of: str) -> None:
+        if value is not None and count is not None and total:
+            if abs(value - count / total) > FRACTION_TOLERANCE:
+                problems.append(f"{name} {value:g}, but {count}/{total} {of} = {count / total:g}")
+
+    n = audit.n_trials
+    for name in ("n_success_agree", "n_label_agree"):
+        if (getattr(audit, name) or 0) > n:
+            problems.append(f"{name} {getattr(audit, name)} > n_trials {n}")
+    if (audit.n_label_agree or 0) > (
+        audit.n_success_agree if audit.n_success_agree is not None else n
+    ):
+        problems.append(
+            f"n_label_agree {audit.n_label_agree} > n_success_agree {audit.n_success_agree} "
+            "(a whole label that agrees has its success flag agree)"
+        )
+    ratio("agreement_fraction", audit.agreement_fraction, audit.n_label_agree, n, "n_trials")
+    ratio(
+        "success_agreement_fraction",
+        audit.success_agreement_fraction,
+        audit.n_success_agree,
+        n,
+        "n_trials",
+    )
+    simulate = manifest.pipeline_config.get("simulate")
+    audit_trials = simulate.get("audit_trials") if isinstance(simulate, dict) else None
+    sampled = [("n_trials", n)] + ([("hold.n_grasps", audit.hold.n_grasps)] if audit.hold else [])
+    if isinstance(audit_trials, int):
+        for name, count in sampled:
+            if count > audit_trials:
+                problems.append(
+                    f"{name} {count} > pipeline_config.simulate.audit_trials {audit_trials}"
+                )
+        pipeline = manifest.pipeline_config.get("pipeline")
+        seed = pipeline.get("seed") if isinstance(pipeline, dict) else None
+        if audit.seed is not None and isinstance(seed, int) and audit.seed != seed:
+            problems.append(f"seed {audit.seed}, the pipeline seed (the audit's) is {seed}")
+    if objects is not None:
+        trials = sum(row["n_candidates"] or 0 for row in objects.values())
+        successes = sum(row["n_success"] or 0 for row in objects.values())
+        if n > trials:
+            problems.append(f"n_trials {n}, but the objects had {trials} trials (n_candidates)")
+        if audit.hold and audit.hold.n_grasps > successes:
+            message = f"hold.n_grasps {audit.hold.n_grasps}, but the objects had {successes} "
+            problems.append(message + "successes (n_success)")
+    if audit.hold:
+        hold = audit.hold
+        for side in ("palm_down", "palm_up"):
+            held = getattr(hold, f"n_held_{side}")
+            if held > hold.n_grasps:
+                problems.append(f"hold.n_held_{side} {held} > hold.n_grasps {hold.n_grasps}")
+            fraction = getattr(hold, f"held_fraction_{side}")
+            ratio(f"hold.held_fraction_{side}", fraction, held, hold.n_grasps, "hold.n_grasps")
+    nominal, halved = audit.nominal_timestep_s, audit.audit_timestep_s
+    if nominal is not None and halved is not None and abs(halved - nominal / 2) > 1e-12:
+        problems.append(f"audit_timestep_s {halved:g} is not half nominal_timestep_s {nominal:g}")
+    limits = _outcome_limits(root, manifest, None)
+    if nominal is not None and limits is not None and abs(nominal - limits[0].timestep_s) > 1e-12:
+        message = f"nominal_timestep_s {nominal:g}, trial_params.json timestep_s "
+        problems.append(message + f"{limits[0].timestep_s:g}")
+    for problem in problems:
+        report.add("label-audit", "manifest.json", f"simulation.label_audit: {problem}")
+
+
 def _check_trial_params(root: Path, manifest: GraspManifest, report: CheckReport) -> None:
     """The shipped trial settings are intact and are the ones the grasps name."""
     relpath = manifest.simulation.trial_params
@@ -421,6 +510,8 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
             assets.check_clouds(root, manifest, rows, report)
         with report.guard("assets", layout.MESHES_DIR):
             assets.check_assets(root, manifest, objects, report)
+    with report.guard("label-audit", "manifest.json"):
+        _check_label_audit(root, manifest, objects, report)
     with report.guard("table-schemas", layout.GRASPS_DIR):
         _check_grasp_parts(root, manifest, objects, report)
     with report.guard("hand", layout.TRIAL_PARAMS):

@@ -779,3 +779,46 @@ def test_the_stream_names_the_right_grasp_in_a_table_of_several_chunks(release):
     expected = damaged.column("grasp_id")[1].as_py()
     with pytest.raises(NullItemError, match=f"grasp {expected}: joint_angles has a null item"):
         check_null_items(table)
+
+
+def _label_audit(root: Path, n_trials: int) -> dict:
+    """A label audit of ``n_trials`` trials as the simulate stage writes it (8 of 10 agree)."""
+    timestep = json.loads((root / "trial_params.json").read_text())["params"]["timestep_s"]
+    return {
+        "n_trials": n_trials,
+        "n_success_agree": 9,
+        "n_label_agree": 8,
+        "agreement_fraction": 0.8,
+        "success_agreement_fraction": 0.9,
+        "nominal_timestep_s": timestep,
+        "audit_timestep_s": timestep / 2,
+        "seed": 3,
+        "hold": {
+            "duration_s": 1.0,
+            "n_grasps": 5,
+            "n_held_palm_down": 5,
+            "n_held_palm_up": 4,
+            "held_fraction_palm_down": 1.0,
+            "held_fraction_palm_up": 0.8,
+        },
+    }
+
+
+def test_the_label_audit_agrees_with_itself_and_the_release(release, tmp_path):
+    """A label audit's fractions are its counts' ratios and its sample lies within the
+    release's trials: 8 of 10 agreeing at 0.8 passes; 8 of 5000 still claiming 0.8 fails,
+    naming both figures."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    _edit_manifest(lambda m: m["simulation"].update(label_audit=_label_audit(root, 10)))(root)
+    assert check_release(root).status("label-audit") == "passed"
+    _edit_manifest(lambda m: m["simulation"].update(label_audit=_label_audit(root, 5000)))(root)
+    messages = [str(p) for p in check_release(root).problems_of("label-audit")]
+    assert any("agreement_fraction 0.8, but 8/5000 n_trials" in m for m in messages), messages
+    assert any("n_trials 5000, but the objects had" in m for m in messages), messages
+    broken = _label_audit(root, 10)
+    broken["hold"]["n_held_palm_up"] = 7
+    broken["audit_timestep_s"] = broken["nominal_timestep_s"]
+    _edit_manifest(lambda m: m["simulation"].update(label_audit=broken))(root)
+    messages = [str(p) for p in check_release(root).problems_of("label-audit")]
+    assert any("hold.n_held_palm_up 7 > hold.n_grasps 5" in m for m in messages), messages
+    assert any("is not half nominal_timestep_s" in m for m in messages), messages
