@@ -128,7 +128,8 @@ def check_assets(
                 mass = objects.get(object_id, {}).get("mass_kg")
                 check_object_model(folder / layout.MJCF_FILE, where, object_id, report, mass)
         if (folder / layout.MESH_FILE).is_file():
-            check_object_mesh(folder / layout.MESH_FILE, where, object_id, report)
+            extents = objects.get(object_id, {}).get("extents_m")
+            check_object_mesh(folder / layout.MESH_FILE, where, object_id, report, extents)
     if meshes.is_dir():
         for folder in sorted(p for p in meshes.iterdir() if p.name not in kept):
             report.add("assets", f"{layout.MESHES_DIR}/{folder.name}", "not a kept object")
@@ -218,8 +219,20 @@ def check_object_model(
         report.add("assets", file, message, object_id=object_id)
 
 
-def check_object_mesh(mesh_path: Path, where: str, object_id: str, report: CheckReport) -> None:
-    """The visual mesh is a closed surface (penetration depth and volume are measured in it)."""
+# The object stage stores the mesh's extents as float64; the OBJ keeps 8 decimals.
+EXTENTS_TOLERANCE_M = 1e-6
+
+
+def check_object_mesh(
+    mesh_path: Path,
+    where: str,
+    object_id: str,
+    report: CheckReport,
+    extents_m: list[float] | None = None,
+) -> None:
+    """The visual mesh is a closed surface (penetration depth and volume are measured in it)
+    and, where the object table gives them, has its ``extents_m`` (the object stage's
+    ``mesh.extents``: the vertices' bounding box), so it is that object's mesh."""
     import trimesh
 
     file = f"{where}/{mesh_path.name}"
@@ -233,6 +246,14 @@ def check_object_mesh(mesh_path: Path, where: str, object_id: str, report: Check
         report.add("assets", file, message, object_id=object_id)
     elif not mesh.is_watertight:
         report.add("assets", file, "not watertight", object_id=object_id)
+    if extents_m is not None and len(mesh.vertices) and len(extents_m) == 3:
+        actual = np.ptp(np.asarray(mesh.vertices, dtype=np.float64), axis=0)
+        if np.abs(actual - np.asarray(extents_m, dtype=np.float64)).max() > EXTENTS_TOLERANCE_M:
+            message = (
+                f"extents {np.round(actual, 6).tolist()} m, objects.parquet extents_m "
+                f"{np.round(extents_m, 6).tolist()} (another object's mesh, or a rescaled one)"
+            )
+            report.add("assets", file, message, object_id=object_id)
 
 
 def _check_hand_limits(model: object, hand: Hand, report: CheckReport) -> None:

@@ -165,6 +165,13 @@ def _clouds_as_zarr_v2(root: Path) -> None:
     save_manifest(root, load_manifest(root))
 
 
+def _mesh_of_another_object(root: Path) -> None:
+    """OBJECT's mesh.obj replaced by another kept object's (a closed mesh all the same)."""
+    other = next(o for o in load_manifest(root)["experience_order"] if o != OBJECT)
+    shutil.copyfile(root / "meshes" / other / "mesh.obj", root / "meshes" / OBJECT / "mesh.obj")
+    save_manifest(root, load_manifest(root))
+
+
 def _truncate_asset(name: str) -> Callable[[Path], None]:
     """Cut OBJECT's ``name`` (a hull, the visual mesh) to 100 bytes, then rehash."""
 
@@ -343,6 +350,13 @@ def _shrink_train(values: list) -> None:
 
 # (kind, corruption, check that must fail, words its message must hold, names a grasp)
 CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
+    (
+        "another object's mesh",
+        _mesh_of_another_object,
+        "assets",
+        f"object {OBJECT}: extents [",
+        False,
+    ),
     (
         "trial_params.json not the simulate section's",
         _trial_params_not_the_configs,
