@@ -22,7 +22,9 @@ import zarr
 
 from graspdata.atomic import sha256_json
 from graspdata.checks import check_release
+from graspdata.release.integrity import PARQUET_WRITE, zarr_chunk_codecs
 from graspdata.stream import ReleaseFormatError, open_release
+from graspdata.trial_params import sim_params_from_json
 from tests.release.corrupt import (
     PART,
     load_manifest,
@@ -85,10 +87,32 @@ def _edit_objects(column: str, edit: Callable[[list], None]) -> Callable[[Path],
         table = pq.read_table(path)
         values = table.column(column).to_pylist()
         edit(values)
-        pq.write_table(replace_column(table, column, values), path)
+        pq.write_table(replace_column(table, column, values), path, **PARQUET_WRITE)
         save_manifest(root, load_manifest(root))
 
     return corrupt
+
+
+def _objects_without_page_checksums(root: Path) -> None:
+    """objects.parquet rewritten as it was, by a plain ``pq.write_table`` (no page CRCs)."""
+    path = root / "objects.parquet"
+    pq.write_table(pq.read_table(path), path, compression="zstd")
+    save_manifest(root, load_manifest(root))
+
+
+def _cloud_without_crc32c(root: Path) -> None:
+    """clouds.zarr/points rewritten with the same values and chunks, Blosc only."""
+    group = zarr.open_group(root / "clouds.zarr", mode="r+")
+    source = group["points"]
+    values, chunks, attrs = source[:], source.chunks, dict(source.attrs)
+    (blosc, _) = zarr_chunk_codecs()
+    del group["points"]
+    array = group.create_array(
+        "points", shape=values.shape, chunks=chunks, dtype=values.dtype, compressors=[blosc]
+    )
+    array[:] = values
+    array.attrs.update(attrs)
+    save_manifest(root, load_manifest(root))
 
 
 def _edit_object(column: str, value: object, object_id: str = OBJECT) -> Callable[[Path], None]:
@@ -138,6 +162,13 @@ def _clouds_as_zarr_v2(root: Path) -> None:
     group.attrs.update(attrs)
     for name, (values, chunks) in arrays.items():
         group.create_array(name, shape=values.shape, chunks=chunks, dtype=values.dtype)[:] = values
+    save_manifest(root, load_manifest(root))
+
+
+def _mesh_of_another_object(root: Path) -> None:
+    """OBJECT's mesh.obj replaced by another kept object's (a closed mesh all the same)."""
+    other = next(o for o in load_manifest(root)["experience_order"] if o != OBJECT)
+    shutil.copyfile(root / "meshes" / other / "mesh.obj", root / "meshes" / OBJECT / "mesh.obj")
     save_manifest(root, load_manifest(root))
 
 
@@ -195,6 +226,31 @@ def _drop_a_setting(root: Path) -> None:
     payload["params_sha256"] = sha256_json(payload["params"])
     path.write_text(json.dumps(payload))
     save_manifest(root, load_manifest(root))
+
+
+def _trial_params_not_the_configs(root: Path) -> None:
+    """trial_params.json's friction changed and its hash put everywhere it is named (the
+    file, the manifest, every grasp), while pipeline_config.simulate.params keeps the
+    defaults (the fixture's config has no simulate section: the quickstart's, recorded)."""
+    path = root / "trial_params.json"
+    payload = json.loads(path.read_text())
+    payload["params"]["friction"] = [1.5, 0.005, 0.0001]
+    payload["params_sha256"] = sim_params_from_json(json.dumps(payload["params"])).params_hash()
+    path.write_text(json.dumps(payload))
+    for part in load_manifest(root)["layout"]["grasps"]:
+        for group in range(pq.ParquetFile(root / part).metadata.num_row_groups):
+
+            def change(table: pa.Table) -> pa.Table:
+                return replace_column(
+                    table, "params_sha256", [payload["params_sha256"]] * table.num_rows
+                )
+
+            rewrite_row_group(root, group, change, part)
+    manifest = load_manifest(root)
+    manifest["simulation"]["params_sha256"] = payload["params_sha256"]
+    manifest["pipeline_config"]["simulate"] = {"audit_trials": 0, "params": {}, "penetration": True}
+    manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+    save_manifest(root, manifest)
 
 
 def _bump_count(manifest: dict) -> None:
@@ -294,6 +350,35 @@ def _shrink_train(values: list) -> None:
 
 # (kind, corruption, check that must fail, words its message must hold, names a grasp)
 CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
+    (
+        "another object's mesh",
+        _mesh_of_another_object,
+        "assets",
+        f"object {OBJECT}: extents [",
+        False,
+    ),
+    (
+        "trial_params.json not the simulate section's",
+        _trial_params_not_the_configs,
+        "manifest-config",
+        "trial_params.json: params.friction [1.5, 0.005, 0.0001], the config gives "
+        "[0.8, 0.005, 0.0001] (default)",
+        False,
+    ),
+    (
+        "objects.parquet rewritten without page checksums",
+        _objects_without_page_checksums,
+        "checksums",
+        "objects.parquet: Parquet pages without CRC32 checksums",
+        False,
+    ),
+    (
+        "a cloud array rewritten without crc32c",
+        _cloud_without_crc32c,
+        "checksums",
+        "clouds.zarr/points/zarr.json: Zarr array without the crc32c codec",
+        False,
+    ),
     (
         "null inside joint_angles",
         _edit_grasps("joint_angles", _set_item(0, 2, None)),
@@ -716,3 +801,46 @@ def test_checks_that_need_the_object_table_are_skipped_without_it(release, tmp_p
     (root / "objects.parquet").unlink()
     status = {c["name"]: c["status"] for c in check_release(root).to_json()["checks"]}
     assert status["split-rule"] == status["filter-rule"] == "skipped"  # not "passed"
+
+
+def _label_audit(root: Path, n_trials: int) -> dict:
+    """A label audit of ``n_trials`` trials as the simulate stage writes it (8 of 10 agree)."""
+    timestep = json.loads((root / "trial_params.json").read_text())["params"]["timestep_s"]
+    return {
+        "n_trials": n_trials,
+        "n_success_agree": 9,
+        "n_label_agree": 8,
+        "agreement_fraction": 0.8,
+        "success_agreement_fraction": 0.9,
+        "nominal_timestep_s": timestep,
+        "audit_timestep_s": timestep / 2,
+        "seed": 3,
+        "hold": {
+            "duration_s": 1.0,
+            "n_grasps": 5,
+            "n_held_palm_down": 5,
+            "n_held_palm_up": 4,
+            "held_fraction_palm_down": 1.0,
+            "held_fraction_palm_up": 0.8,
+        },
+    }
+
+
+def test_the_label_audit_agrees_with_itself_and_the_release(release, tmp_path):
+    """A label audit's fractions are its counts' ratios and its sample lies within the
+    release's trials: 8 of 10 agreeing at 0.8 passes; 8 of 5000 still claiming 0.8 fails,
+    naming both figures."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    _edit_manifest(lambda m: m["simulation"].update(label_audit=_label_audit(root, 10)))(root)
+    assert check_release(root).status("label-audit") == "passed"
+    _edit_manifest(lambda m: m["simulation"].update(label_audit=_label_audit(root, 5000)))(root)
+    messages = [str(p) for p in check_release(root).problems_of("label-audit")]
+    assert any("agreement_fraction 0.8, but 8/5000 n_trials" in m for m in messages), messages
+    assert any("n_trials 5000, but the objects had" in m for m in messages), messages
+    broken = _label_audit(root, 10)
+    broken["hold"]["n_held_palm_up"] = 7
+    broken["audit_timestep_s"] = broken["nominal_timestep_s"]
+    _edit_manifest(lambda m: m["simulation"].update(label_audit=broken))(root)
+    messages = [str(p) for p in check_release(root).problems_of("label-audit")]
+    assert any("hold.n_held_palm_up 7 > hold.n_grasps 5" in m for m in messages), messages
+    assert any("is not half nominal_timestep_s" in m for m in messages), messages

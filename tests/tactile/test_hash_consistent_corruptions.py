@@ -12,7 +12,9 @@ import pyarrow.parquet as pq
 import pytest
 import zarr
 
+from graspdata.atomic import sha256_json
 from graspdata.checks import check_release
+from graspdata.release.integrity import PARQUET_WRITE
 from graspdata.release.manifest import list_files, manifest_bytes
 from tests.release.corrupt import replace_column
 
@@ -34,7 +36,7 @@ def _tactile_table(column: str, edit: Callable[[list], None]) -> Callable[[Path]
         table = pq.read_table(path)
         values = table.column(column).to_pylist()
         edit(values)
-        pq.write_table(replace_column(table, column, values), path)
+        pq.write_table(replace_column(table, column, values), path, **PARQUET_WRITE)
         _rehash_tactile(root)
 
     return corrupt
@@ -64,7 +66,7 @@ def _trials_table(edit: Callable[[list[dict]], None]) -> Callable[[Path], None]:
         table = pq.read_table(path)
         rows = table.to_pylist()
         edit(rows)
-        pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), path)
+        pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), path, **PARQUET_WRITE)
         _rehash_tactile(root)
 
     return corrupt
@@ -166,7 +168,41 @@ def _unknown_solver(payload: dict) -> None:
     payload["params"]["solver"] = "fast"
 
 
+def _trials_without_page_checksums(root: Path) -> None:
+    """trials.parquet rewritten as it was, by a plain ``pq.write_table`` (no page CRCs)."""
+    from graspdata.tactile import layout
+
+    path = root / layout.TRIALS_TABLE
+    pq.write_table(pq.read_table(path), path, compression="zstd")
+    _rehash_tactile(root)
+
+
+def _tactile_config_protocol(root: Path) -> None:
+    """pipeline_config.tactile.protocol says a 0.7 s hold (its sha256 recomputed); the
+    release's tactile_params.json holds the 0.5 s it was run with."""
+    from graspdata.tactile import layout
+
+    path = root / layout.MANIFEST
+    manifest = json.loads(path.read_text())
+    manifest["pipeline_config"]["tactile"]["protocol"]["hold_s"] = 0.7
+    manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+    path.write_bytes(manifest_bytes(manifest))
+    _rehash_tactile(root)
+
+
 TACTILE_CASES = [
+    (
+        "tactile_params.json not the tactile section's",
+        _tactile_config_protocol,
+        "assets",
+        "tactile_params.json: protocol.hold_s 0.5, the config gives 0.7 (overridden)",
+    ),
+    (
+        "trials.parquet rewritten without page checksums",
+        _trials_without_page_checksums,
+        "checksums",
+        "trials.parquet: Parquet pages without CRC32 checksums",
+    ),
     (
         "a tactile trial's success label",
         _tactile_table("success", _flip),
