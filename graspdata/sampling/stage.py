@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 from graspdata.atomic import atomic_path, sha256_json
 from graspdata.config import PipelineConfig, SampleStageConfig
 from graspdata.executors import Executor
+from graspdata.hand_folders import HAND_PATH_VARIABLE, HandFolderError
 from graspdata.hands import HandSpec, get_hand, get_hand_of_run, require_hand
 from graspdata.hands.collision import PregraspCollisionChecker
 from graspdata.objects.mjcf import load_object_spec
@@ -64,6 +65,7 @@ class SampleJob:
     seed: int
     out_dir: Path
     hand_sha256: str | None = None  # the driver's model: a worker with another is refused
+    roles_sha256: str | None = None  # ... and its grasp_roles.json, which the model hash lacks
 
 
 @dataclass(frozen=True)
@@ -124,6 +126,13 @@ def sample_object(job: SampleJob) -> SampleOutcome:
     """Sample one object's candidates unless an up-to-date file exists."""
     start = time.perf_counter()
     hand = get_hand_of_run(job.config.hand, job.hand_sha256)
+    roles = hand.require_grasp_roles().sha256
+    if job.roles_sha256 is not None and roles != job.roles_sha256:
+        raise HandFolderError(
+            f"hand {hand.name!r} in this worker ({hand.folder}) has grasp_roles.json sha256 "
+            f"{roles[:12]}…, the run's has {job.roles_sha256[:12]}…: list the same hand folder "
+            f"in {HAND_PATH_VARIABLE} on every node"
+        )
     key = sample_cache_key(job, hand)
     target = job.out_dir / f"{job.object_id}.parquet"
     if target.is_file() and read_cache_key(target) == key:
@@ -168,7 +177,9 @@ def build_candidates(
     out_dir = candidates_dir(workdir)
     out_dir.mkdir(parents=True, exist_ok=True)
     records = [r for r in read_records(workdir) if r["status"] != "rejected"]
-    hand_sha256 = get_hand(config.hand).model_sha256
+    driver_hand = get_hand(config.hand)
+    hand_sha256 = driver_hand.model_sha256
+    roles_sha256 = driver_hand.require_grasp_roles().sha256
     jobs = [
         SampleJob(
             r["object_id"],
@@ -178,6 +189,7 @@ def build_candidates(
             seed,
             out_dir,
             hand_sha256,
+            roles_sha256,
         )
         for r in records
     ]

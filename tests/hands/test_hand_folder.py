@@ -304,3 +304,16 @@ def test_the_shadow_hand_keeps_its_model_hash():
     assert get_hand("shadow").model_sha256 == (
         "951758c27a6f0da9653a5ada632efad36ab4994ac674c11122ede6c66803d458"
     )
+
+
+def test_a_worker_with_other_grasp_roles_of_the_hand_is_refused(tmp_path):
+    from graspdata.config import SampleStageConfig
+    from graspdata.sampling.stage import SampleJob, sample_object
+
+    roles = SHIPPED.require_grasp_roles().sha256
+    job = SampleJob(
+        "x", tmp_path, "key", SampleStageConfig(), 0, tmp_path, SHIPPED.model_sha256, "0" * 64
+    )
+    assert roles != "0" * 64
+    with pytest.raises(HandFolderError, match="grasp_roles.json sha256 .* the run's has 0000"):
+        sample_object(job)
