@@ -74,6 +74,8 @@ def run_pipeline(
     (``StageContext.options``).
     """
     workdir = Path(workdir)
+    if address is not None:  # a cluster's workers run in its own folder, not this one
+        workdir = workdir.absolute()
     try:
         workdir.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):

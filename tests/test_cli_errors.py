@@ -193,3 +193,14 @@ def test_run_of_a_missing_checkout_path_names_the_shipped_config(tmp_path, monke
     assert "no such file (the shipped config of that name is 'graspdata run quickstart')" in text
     other = _one_line_error(_invoke("run", "mine.toml", "-w", tmp_path / "w"))
     assert "shipped config" not in other
+
+
+def test_a_folder_the_run_cannot_write_is_one_line(built, tmp_path, monkeypatch):
+    work, _ = built
+
+    def refuse(parent, name):
+        raise PermissionError(13, "Permission denied", str(parent / f".{name}.tmp"))
+
+    monkeypatch.setattr("graspdata.release.publish.staging_dir", refuse)  # root ignores chmod
+    result = _invoke("release", "-w", work, "--releases", tmp_path / "ro", "--version", "9.0.0")
+    assert "not writable (Permission denied)" in _one_line_error(result)

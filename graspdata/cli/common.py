@@ -97,6 +97,12 @@ def run_command(
         raise fail(str(error)) from None
     except StageInputError as error:  # the workdir, config or a hand folder is wrong: one line
         raise fail(str(error), code=2) from None
+    except PermissionError as error:  # a read-only workdir, releases or data cards folder
+        raise fail(
+            f"{error.filename}: not writable ({error.strerror}); the run writes its workdir, "
+            "releases and data cards there: make it writable or choose another folder",
+            code=2,
+        ) from None
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (graspdata.runs.signals)
         raise interrupted(error) from None
 

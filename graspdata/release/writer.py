@@ -276,7 +276,10 @@ def write_release(
         lambda root: _build(root, plan),
         data_cards_dir,
         verify,
-        new_version_hint="publish under a new version with --force NEW_VERSION",
+        new_version_hint=(
+            "publish under a new version: [release] version in the config, or "
+            "graspdata release --force NEW_VERSION"
+        ),
     )
     return ReleaseSummary(
         published.path,
