@@ -217,15 +217,21 @@ def test_a_workdir_is_a_source_too(judged_run, successes, tmp_path):
     assert rows[0] == rows[1]
 
 
+def _compare(ours, baseline, release, out):
+    """``graspdata evaluate OURS --compare BASELINE``, which must succeed."""
+    result = CliRunner().invoke(
+        app,
+        ["--quiet", "evaluate", str(ours), "--compare", str(baseline), "--objects", str(release),
+         "--out", str(out), "-j", "1"],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    return result
+
+
 def test_the_command_compares_methods_in_one_table(release, successes, tmp_path):
     a = _write(successes.slice(0, 3).select(SUCCESS_COLUMNS), tmp_path / "a.parquet")
     b = _write(successes.slice(3, 3).select(SUCCESS_COLUMNS), tmp_path / "b.parquet")
-    result = CliRunner().invoke(
-        app,
-        ["--quiet", "evaluate", str(a), "--compare", str(b), "--objects", str(release),
-         "--out", str(tmp_path / "out"), "-j", "1"],
-    )  # fmt: skip
-    assert result.exit_code == 0, result.output
+    result = _compare(a, b, release, tmp_path / "out")
     assert "| a |" in result.output and "| b |" in result.output
     missing = CliRunner().invoke(
         app,
@@ -242,12 +248,7 @@ def test_one_grasp_gets_one_trial_whatever_the_method_name_or_row_order(
     grasps = successes.slice(0, 4).select(SUCCESS_COLUMNS)
     ours = _write(grasps, tmp_path / "ours.parquet")
     baseline = _write(grasps.take([3, 2, 1, 0]), tmp_path / "baseline.parquet")
-    result = CliRunner().invoke(
-        app,
-        ["--quiet", "evaluate", str(ours), "--compare", str(baseline), "--objects", str(release),
-         "--out", str(tmp_path / "out"), "-j", "1"],
-    )  # fmt: skip
-    assert result.exit_code == 0, result.output
+    _compare(ours, baseline, release, tmp_path / "out")
     outcomes = pq.read_table(tmp_path / "out" / "outcomes.parquet").to_pylist()
     by_method: dict[str, dict] = {}
     for row in outcomes:  # common random numbers: the same shake for the same grasp
