@@ -72,40 +72,29 @@ def _trials_table(edit: Callable[[list[dict]], None]) -> Callable[[Path], None]:
     return corrupt
 
 
-def _swap_split_across_labels(rows: list[dict]) -> None:
-    """A train success and a test failure of one object trade splits: totals unchanged."""
-    for success in rows:
-        failure = next(
-            (
-                r
-                for r in rows
-                if r["object_id"] == success["object_id"] and not r["success"]
-                and r["split"] == "test"
-            ),
-            None,
-        )  # fmt: skip
-        if success["success"] and success["split"] == "train" and failure is not None:
-            success["split"], failure["split"] = "test", "train"
-            return
-    raise AssertionError("the fixture has no object with a train success and a test failure")
+def _swap_with_a_test_failure(train_success: bool):
+    """A train trial (a success or a failure) and a test failure of one object trade splits:
+    totals unchanged (and, for two failures, every count per label too)."""
 
+    def swap(rows: list[dict]) -> None:
+        for train in rows:
+            if train["success"] != train_success or train["split"] != "train":
+                continue
+            test = next(
+                (
+                    r
+                    for r in rows
+                    if r["object_id"] == train["object_id"] and not r["success"]
+                    and r["split"] == "test"
+                ),
+                None,
+            )  # fmt: skip
+            if test is not None:
+                train["split"], test["split"] = "test", "train"
+                return
+        raise AssertionError("the fixture has no object with such a train and a test failure")
 
-def _swap_two_failures(rows: list[dict]) -> None:
-    """A train failure and a test failure of one object trade splits: every count kept."""
-    for train in rows:
-        test = next(
-            (
-                r
-                for r in rows
-                if r["object_id"] == train["object_id"] and not r["success"]
-                and r["split"] == "test"
-            ),
-            None,
-        )  # fmt: skip
-        if not train["success"] and train["split"] == "train" and test is not None:
-            train["split"], test["split"] = "test", "train"
-            return
-    raise AssertionError("the fixture has no object with a train and a test failure")
+    return swap
 
 
 def _drop_an_onset(rows: list[dict]) -> None:
@@ -217,13 +206,13 @@ TACTILE_CASES = [
     ),
     (
         "a split that is not stratified",
-        _trials_table(_swap_split_across_labels),
+        _trials_table(_swap_with_a_test_failure(True)),
         "split",
         "successes",
     ),
     (
         "two failures that trade splits (counts kept)",
-        _trials_table(_swap_two_failures),
+        _trials_table(_swap_with_a_test_failure(False)),
         "split",
         "the split rule (seed",
     ),
