@@ -111,7 +111,10 @@ def check_checksums(
         if not path.is_file() or path.is_symlink():
             continue  # reported by files-present and unlisted-files
         if relpath.endswith(".parquet"):
-            missing = parquet_columns_without_crc(path)
+            try:
+                missing = parquet_columns_without_crc(path)
+            except (OSError, ValueError):  # unreadable: file-hashes and table-schemas say so
+                continue
             if missing:
                 message = (
                     f"Parquet pages without CRC32 checksums (columns {missing[:3]}"
@@ -120,7 +123,11 @@ def check_checksums(
                 )
                 report.add("checksums", relpath, message)
         elif path.name == "zarr.json" and any(p.endswith(".zarr") for p in Path(relpath).parts):
-            if zarr_array_lacks_crc(json.loads(path.read_text())):
+            try:
+                metadata = json.loads(path.read_text())
+            except (OSError, ValueError):  # unreadable: file-hashes and clouds say so
+                continue
+            if zarr_array_lacks_crc(metadata):
                 message = (
                     f"Zarr array without the crc32c codec; format {manifest['format_version']} "
                     "writes it after Blosc (graspdata.release.integrity.zarr_chunk_codecs)"

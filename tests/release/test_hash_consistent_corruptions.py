@@ -844,3 +844,13 @@ def test_the_label_audit_agrees_with_itself_and_the_release(release, tmp_path):
     messages = [str(p) for p in check_release(root).problems_of("label-audit")]
     assert any("hold.n_held_palm_up 7 > hold.n_grasps 5" in m for m in messages), messages
     assert any("is not half nominal_timestep_s" in m for m in messages), messages
+
+
+def test_an_unreadable_file_does_not_stop_the_checksum_check_of_the_others(release, tmp_path):
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    (root / "objects.parquet").write_bytes(b"not parquet")
+    _cloud_without_crc32c(root)  # a later file the check must still reach
+    report = check_release(root)
+    messages = [str(p) for p in report.problems_of("checksums")]
+    assert messages and all("crc32c" in m for m in messages), messages  # no "cannot be checked"
+    assert report.problems_of("table-schemas")  # the unreadable table, named where it belongs
