@@ -22,12 +22,48 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["RAY_AUTH_MODE"] = "disabled"
 
 
+def _has_xdist(config: pytest.Config) -> bool:
+    return config.pluginmanager.hasplugin("xdist")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config: pytest.Config) -> None:
+    """``-n auto --dist loadgroup`` unless the command line says otherwise, where
+    pytest-xdist is installed; without it the tests run in one process.
+
+    In ``addopts`` the two options made pytest refuse to start without pytest-xdist
+    ("unrecognized arguments: -n"). This runs before xdist's own hook reads them. A
+    worker (it has ``workerinput``) starts no workers of its own; it sends the groups
+    when the controller distributes by group (``pytest_configure_node``).
+    """
+    if not _has_xdist(config):
+        return
+    option = config.option
+    if hasattr(config, "workerinput"):
+        option.loadgroup = config.workerinput.get("graspdata_dist") == "loadgroup"
+        return
+    if option.numprocesses is None and not option.tx:
+        option.numprocesses = "auto"
+    if option.dist == "no" and not option.distload:
+        option.dist = "loadgroup"  # xdist turns it off again for -n 0 (and --pdb)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node: object) -> None:
+    """Tell each xdist worker the controller's ``--dist``: the worker's own options do
+    not hold the default ``pytest_cmdline_main`` chose, and only with ``loadgroup``
+    does it send the test folders' groups."""
+    node.workerinput["graspdata_dist"] = node.config.option.dist  # type: ignore[attr-defined]
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """One xdist group per test folder (``--dist loadgroup`` in pyproject.toml).
+    """One xdist group per test folder (``--dist loadgroup``, ``pytest_cmdline_main``).
 
     A folder's session fixtures (a release, a workdir, a tactile set) then get built by
     one test process, not by every process that draws one of its modules.
     """
+    if not _has_xdist(config):
+        return  # the mark is xdist's: unknown (a warning per test) without it
     root = Path(__file__).parent
     for item in items:
         path = Path(item.path)
