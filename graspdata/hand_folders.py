@@ -3,15 +3,16 @@
 The shipped hands are folders of ``graspdata/hands``; a user's own hand folders are listed
 in the environment variable ``GRASPDATA_HAND_PATH`` (folders separated by ``os.pathsep``,
 as ``PATH``), each registered under the ``name`` of its ``hand.json``. Worker processes
-inherit the variable; on a Ray cluster set it on every node. This module reads only JSON,
-so the config can check a hand's name when it is parsed (``graspdata.hands`` builds the
-``HandSpec``).
+inherit the variable; on a Ray cluster set it on every node (a worker without it says so:
+``missing_in_worker_message``). This module reads only JSON, so the config can check a
+hand's name when it is parsed (``graspdata.hands`` builds the ``HandSpec``).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import socket
 from pathlib import Path
 
 HAND_PATH_VARIABLE = "GRASPDATA_HAND_PATH"
@@ -76,6 +77,27 @@ def _declared_name(folder: Path) -> str:
 def available_hands() -> tuple[str, ...]:
     """Names accepted by ``graspdata.hands.get_hand``, sorted."""
     return tuple(sorted(hand_folders()))
+
+
+def missing_in_worker_message(name: str) -> str:
+    """What a worker says of a hand the run's driver found but it does not: whether
+    ``GRASPDATA_HAND_PATH`` is unset here or lists no such hand, and how to give it one.
+
+    A Ray worker has the environment of its node, not the driver's: a variable exported
+    in the driver's shell is missing there unless the node had it or Ray passes it on.
+    """
+    value = os.environ.get(HAND_PATH_VARIABLE, "")
+    if value.strip():
+        missing = f"its {HAND_PATH_VARIABLE} is {value!r}, which lists no hand of that name"
+    else:
+        missing = f"{HAND_PATH_VARIABLE} is not set there"
+    message = (
+        f"hand {name!r}, which the run's driver found, is unknown in this worker (host "
+        f"{socket.gethostname()}): {missing}. Set {HAND_PATH_VARIABLE} on every node to the "
+        "hand's folder on a filesystem all nodes mount at the same path (export it before "
+        f"`ray start`, or ray.init(runtime_env={{'env_vars': {{'{HAND_PATH_VARIABLE}': ...}}}}))"
+    )
+    return "; ".join([message, *_scan()[1]])
 
 
 def unknown_hand_message(name: str) -> str:

@@ -36,7 +36,7 @@ from graspdata.evaluation.pregrasp import (
 )
 from graspdata.evaluation.source import ObjectSource
 from graspdata.executors import Executor
-from graspdata.hands import HandSpec, get_hand
+from graspdata.hands import HandSpec, get_hand_of_run
 from graspdata.hands.spec import load_hand_spec
 from graspdata.schemas import arrow_schema
 from graspdata.sim.object_trials import ObjectTrials, trial_row
@@ -88,7 +88,9 @@ class ObjectEvaluation:
 
 @functools.cache
 def _hand(hand_dir: Path | None, hand_name: str) -> HandSpec:
-    return load_hand_spec(hand_dir) if hand_dir is not None else get_hand(hand_name)
+    """The task's hand: the release's own folder, or the registry's (a worker's own
+    ``GRASPDATA_HAND_PATH``, so a missing one is named as such)."""
+    return load_hand_spec(hand_dir) if hand_dir is not None else get_hand_of_run(hand_name, None)
 
 
 def _candidate(request: preds.GraspRequest, trial: Any) -> dict[str, Any]:

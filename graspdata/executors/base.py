@@ -37,9 +37,11 @@ def describe_exception(exc: BaseException) -> str:
     """One-line description of an exception for tables and logs.
 
     Every line of the message, joined: MuJoCo's XML errors put the file and the element on
-    the lines after "XML parse error 6:". Cut at ``DESCRIPTION_MAX_CHARS``.
+    the lines after "XML parse error 6:". A KeyError's own argument, not its repr (which
+    quotes the whole message). Cut at ``DESCRIPTION_MAX_CHARS``.
     """
-    message = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+    text = str(exc.args[0]) if isinstance(exc, KeyError) and len(exc.args) == 1 else str(exc)
+    message = " ".join(line.strip() for line in text.splitlines() if line.strip())
     if len(message) > DESCRIPTION_MAX_CHARS:
         message = message[: DESCRIPTION_MAX_CHARS - 1] + "…"
     return f"{type(exc).__name__}: {message}" if message else type(exc).__name__

@@ -19,6 +19,7 @@ from graspdata.hand_folders import (
     HandFolderError,
     available_hands,
     hand_folders,
+    missing_in_worker_message,
     unknown_hand_message,
 )
 
@@ -49,9 +50,14 @@ def get_hand_of_run(name: str, model_sha256: str | None) -> HandSpec:
 
     A worker resolves a hand by name from its own environment: on a Ray node whose
     ``GRASPDATA_HAND_PATH`` lists another folder of that name, it would simulate another
-    model under the driver's hash. None: no hash to compare (a job made by hand).
+    model under the driver's hash. None: no hash to compare (a job made by hand). A
+    worker that does not know the hand at all (``GRASPDATA_HAND_PATH`` unset on its node)
+    says so and how to fix it, where ``get_hand``'s KeyError read as a lookup bug.
     """
-    hand = get_hand(name)
+    try:
+        hand = get_hand(name)
+    except KeyError:
+        raise HandFolderError(missing_in_worker_message(name)) from None
     if model_sha256 is not None and hand.model_sha256 != model_sha256:
         raise HandFolderError(
             f"hand {name!r} in this worker ({hand.folder}) has model sha256 "

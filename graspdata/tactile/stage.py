@@ -24,7 +24,7 @@ import pyarrow.parquet as pq
 
 from graspdata.atomic import atomic_path, sha256_json
 from graspdata.executors import Executor
-from graspdata.hands import get_hand
+from graspdata.hands import get_hand_of_run
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.objects.table import read_records
 from graspdata.schemas import arrow_schema
@@ -187,7 +187,7 @@ def run_job(job: TactileJob) -> TactileOutcome:
     their arrays are incomplete and must not be released.
     """
     start = time.perf_counter()
-    hand = get_hand(job.hand_name)
+    hand = get_hand_of_run(job.hand_name, None)  # a worker: its own GRASPDATA_HAND_PATH
     key = job_cache_key(job, hand.model_sha256)
     if job.arrays_path.is_file() and read_cache_key(job.table_path) == key:
         table = pq.read_table(job.table_path, columns=["success"])

@@ -99,5 +99,6 @@ def test_a_failure_keeps_every_line_of_its_message():
         "ValueError: XML parse error 6: Error=XML_ERROR_MISMATCHED_ELEMENT Line=3 hand.xml"
     )
     assert describe_exception(KeyError()) == "KeyError"
+    assert describe_exception(KeyError("no grasp 'x'")) == "KeyError: no grasp 'x'"  # no repr
     long = describe_exception(RuntimeError("x" * 2000))
     assert len(long) == len("RuntimeError: ") + 500 and long.endswith("…")

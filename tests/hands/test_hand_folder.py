@@ -300,6 +300,33 @@ def test_a_worker_with_another_model_of_the_hand_is_refused():
         get_hand_of_run("dlr_hit_2", "0" * 64)
 
 
+def test_a_worker_without_the_hand_path_says_what_is_missing(tmp_path, monkeypatch):
+    """A Ray worker lacks the driver's GRASPDATA_HAND_PATH unless its node has it: it said
+    ``KeyError: "unknown hand 'mine'; …"``, quoted, as if a lookup had a bug."""
+    from graspdata.evaluation.run import _hand
+    from graspdata.executors import describe_exception
+    from graspdata.hands import get_hand_of_run
+
+    folder = _copy(tmp_path, "mine")
+    _edit_metadata(folder, lambda m: m.update(name="mine"))
+    monkeypatch.setenv(HAND_PATH_VARIABLE, str(folder))
+    get_hand.cache_clear()
+    model_sha256 = get_hand("mine").model_sha256  # the driver's
+    monkeypatch.delenv(HAND_PATH_VARIABLE)
+    get_hand.cache_clear()
+    for lookup in (lambda: get_hand_of_run("mine", model_sha256), lambda: _hand(None, "mine")):
+        with pytest.raises(HandFolderError) as raised:
+            lookup()
+        message = describe_exception(raised.value)
+        assert message.startswith("HandFolderError: hand 'mine', which the run's driver found")
+        assert f"{HAND_PATH_VARIABLE} is not set there" in message
+        assert "runtime_env" in message and "same path" in message
+    monkeypatch.setenv(HAND_PATH_VARIABLE, str(tmp_path / "elsewhere"))
+    with pytest.raises(HandFolderError, match="elsewhere', which lists no hand of that name"):
+        get_hand_of_run("mine", model_sha256)
+    get_hand.cache_clear()
+
+
 def test_the_shadow_hand_keeps_its_model_hash():
     assert get_hand("shadow").model_sha256 == (
         "951758c27a6f0da9653a5ada632efad36ab4994ac674c11122ede6c66803d458"
