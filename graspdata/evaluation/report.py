@@ -228,12 +228,12 @@ def render_report(summary: dict[str, Any]) -> str:
             invalid = list(m["invalid_reasons"].items())
             lines += [markdown_table(["invalid input", "grasps"], invalid), ""]
     lines += [f"![success by object]({PLOTS['success_by_object']})", ""]
-    lines += [f"![penetration depth]({PLOTS['depth']})", ""]
+    lines += [f"![penetration depth, settled and as generated]({PLOTS['depth']})", ""]
     return "\n".join(lines)
 
 
 def write_plots(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> None:
-    """Success rate per object and method; penetration depth of the settled grasps."""
+    """Success rate per object and method; penetration depth, settled and as generated."""
     from matplotlib.figure import Figure
 
     methods = summary["methods"]
@@ -251,22 +251,54 @@ def write_plots(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> N
     legend_if_labelled(axes, fontsize=7)
     figure.tight_layout()
     save_png(figure, Path(out_dir) / PLOTS["success_by_object"])
+    save_png(depth_figure(list(methods), outcomes), Path(out_dir) / PLOTS["depth"])
+
+
+DEPTH_BINS = 30
+# (column, legend label, histogram style): the settled grasps filled, the generated poses
+# outlined in the same colour, so a method's two distributions read as one pair
+_DEPTH_KINDS = (
+    ("penetration_depth_m", "settled", {"histtype": "stepfilled", "alpha": 0.45}),
+    (
+        "generated_penetration_depth_m",
+        "generated, as given",
+        {"histtype": "step", "linewidth": 1.5, "linestyle": "--"},
+    ),
+)
+
+
+def depth_figure(methods: Sequence[str], outcomes: pa.Table) -> Any:
+    """Histograms of each method's penetration depth (cm): of the settled grasps and of the
+    generated poses as given (before the back-off and the trial), on one set of bins.
+
+    The settled depth alone hides a generator whose hands go into the object (the approach
+    stops at first contact, closing pushes the object away); its generated depth shows it.
+    """
+    from matplotlib.figure import Figure
+
     figure = Figure(figsize=(5, 3))
     axes = figure.subplots()
-    rows = outcomes.select(["method", "penetration_depth_m"]).to_pylist()
-    for name in methods:
-        depths = [
-            100 * r["penetration_depth_m"]
-            for r in rows
-            if r["method"] == name and r["penetration_depth_m"] is not None
+    columns = [column for column, _, _ in _DEPTH_KINDS]
+    rows = outcomes.select(["method", *columns]).to_pylist()
+    depths_cm = {
+        (name, column): [
+            100 * r[column] for r in rows if r["method"] == name and r[column] is not None
         ]
-        if depths:
-            axes.hist(depths, bins=30, alpha=0.6, label=name)
+        for name in methods
+        for column in columns
+    }
+    every = [d for values in depths_cm.values() for d in values]
+    bins = np.histogram_bin_edges(every, bins=DEPTH_BINS) if every else DEPTH_BINS
+    for k, name in enumerate(methods):
+        for column, kind, style in _DEPTH_KINDS:
+            values = depths_cm[(name, column)]
+            if values:
+                axes.hist(values, bins=bins, color=f"C{k % 10}", label=f"{name}: {kind}", **style)
     axes.set_xlabel("penetration depth (cm)")
     axes.set_ylabel("grasps")
-    legend_if_labelled(axes, fontsize=7)  # no method settled a grasp: nothing to name
+    legend_if_labelled(axes, fontsize=7)  # nothing measured (--no-penetration): no legend
     figure.tight_layout()
-    save_png(figure, Path(out_dir) / PLOTS["depth"])
+    return figure
 
 
 def write_report(out_dir: Path, summary: dict[str, Any], outcomes: pa.Table) -> None:
