@@ -11,13 +11,15 @@ A row that cannot be simulated as given becomes ``invalid_grasp`` with its reaso
 run goes on: an unknown object, a θ of the wrong length, NaN or Inf (also a value beyond
 float32's range, which the trial's float32 input would make Inf), a quaternion whose
 norm is off by more than 1e-3 (within that it is normalised), an angle more than
-0.01 rad outside the hand's limits (within that it is clipped).
+0.01 rad outside the hand's limits (within that it is clipped), a wrist too far from the
+object for the hand to touch it on the trial's path (``WristReach``: such a row is a
+translation in mm, another frame or a diverged model, not a grasp).
 """
 
 from __future__ import annotations
 
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +39,39 @@ INVALID = "invalid_grasp"
 
 class PredictionsError(StageInputError):
     """A predictions file that cannot be read at all; the message names it."""
+
+
+@dataclass(frozen=True)
+class WristReach:
+    """How far from an object's frame origin a grasp's wrist may be and still touch it (m).
+
+    The object lies within ``object_radius_m`` of its origin, every point of the hand
+    within ``hand_reach_m`` of the wrist at any θ (``graspdata.hands.reach``), and the
+    trial moves the wrist at most ``approach_m`` from the generated pose (the back-off,
+    then the sweep along the palm normal). A wrist farther than their sum brings no point
+    of the hand into the object's bounding sphere anywhere on the trial's path: that row is
+    not a grasp of the object, and it is refused rather than simulated.
+    """
+
+    object_radius_m: float
+    hand_reach_m: float
+    approach_m: float
+
+    @property
+    def max_distance_m(self) -> float:
+        return self.object_radius_m + self.hand_reach_m + self.approach_m
+
+    def refusal(self, translation_m: np.ndarray) -> str | None:
+        """Why a wrist at ``translation_m`` cannot touch the object, or None if it may."""
+        distance_m = float(np.linalg.norm(translation_m))
+        if distance_m <= self.max_distance_m:
+            return None
+        return (
+            f"wrist_translation: {distance_m:.3g} m from the object's origin, farther than the "
+            f"{self.max_distance_m:.3g} m within which the hand can touch it (object radius "
+            f"{self.object_radius_m:.3g} m + hand reach {self.hand_reach_m:.3g} m + approach "
+            f"{self.approach_m:.3g} m); the column is in metres, in the object frame"
+        )
 
 
 @dataclass(frozen=True)
@@ -300,8 +335,12 @@ def check_row(
     known_objects: set[str],
     joint_lower_rad: np.ndarray,
     joint_upper_rad: np.ndarray,
+    reach: Mapping[str, WristReach] | None = None,
 ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray] | None, str | None]:
-    """(translation, unit quaternion, θ inside limits), or None and the reason."""
+    """(translation, unit quaternion, θ inside limits), or None and the reason.
+
+    ``reach``: per object, how far its grasps' wrists may be (none: no distance check).
+    """
     object_id = values["object_id"]
     if object_id not in known_objects:
         return None, f"unknown object {object_id!r}"
@@ -322,6 +361,10 @@ def check_row(
             return None, f"{name}: beyond float32's range (|value| > 3.4e38), Inf as simulated"
         parts.append(array)
     translation, quaternion, theta = parts
+    limit = None if reach is None else reach.get(object_id)
+    too_far = None if limit is None else limit.refusal(translation)
+    if too_far is not None:
+        return None, too_far
     norm = float(np.linalg.norm(quaternion))
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         return None, f"wrist_quaternion_wxyz: norm {norm:.6g}, not within 1e-3 of 1"

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ from graspdata.evaluation.pregrasp import (
 from graspdata.evaluation.source import ObjectSource
 from graspdata.executors import Executor
 from graspdata.hands import HandSpec, get_hand_of_run
+from graspdata.hands.reach import hand_reach_m
 from graspdata.hands.spec import load_hand_spec
 from graspdata.schemas import arrow_schema
 from graspdata.sim.object_trials import ObjectTrials, trial_row
@@ -228,6 +230,13 @@ def plan_evaluation(
     hand = source.hand()
     lower, upper = hand.joint_limits_rad
     known = set(source.object_dirs)
+    reach_m, approach_m = hand_reach_m(hand), max(rule.backoff_m, source.params.approach_distance_m)
+    reach = {
+        object_id: preds.WristReach(
+            source.object_radii_m.get(object_id, math.inf), reach_m, approach_m
+        )
+        for object_id in known
+    }
     groups: dict[tuple[str, str], list[preds.GraspRequest]] = {}
     invalid: list[dict[str, Any]] = []
     first_row: dict[tuple[str, str, int], int] = {}
@@ -239,7 +248,8 @@ def plan_evaluation(
         indices = preds.grasp_indices(table, methods, objects, counters)
         for i in range(table.num_rows):
             row, method, object_id, index = offset + i, methods[i], objects[i], indices[i]
-            checked, reason = preds.check_row(preds.row_values(table, i), known, lower, upper)
+            values = preds.row_values(table, i)
+            checked, reason = preds.check_row(values, known, lower, upper, reach)
             if checked is not None and isinstance(index, str):
                 checked, reason = None, index
             if checked is not None and (method, object_id, index) in first_row:

@@ -10,8 +10,11 @@ data, so a model's grasps are judged exactly as the training grasps were.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from graspdata.atomic import sha256_json
 from graspdata.hands import DEFAULT_HAND, HandSpec, get_hand
@@ -36,6 +39,7 @@ class ObjectSource:
     kind: str  # "release" or "workdir"
     object_dirs: dict[str, Path]
     object_sets: dict[str, str]  # object_id -> its set (the object table's ``source``)
+    object_radii_m: dict[str, float]  # object_id -> its bounding radius (``bounding_radius_m``)
     hand_dir: Path | None  # a release's own hand folder; None: the package's hand
     hand_name: str
     params: SimParams
@@ -44,6 +48,17 @@ class ObjectSource:
 
     def hand(self) -> HandSpec:
         return load_hand_spec(self.hand_dir) if self.hand_dir else get_hand(self.hand_name)
+
+
+def bounding_radius_m(extents_m: object) -> float:
+    """A radius about the object's frame origin that holds all of it (m), from the object
+    table's ``extents_m``: the diagonal of its axis-aligned box, since the origin (the
+    centre of mass) lies inside that box. ``math.inf`` without extents (no bound)."""
+    try:
+        radius_m = float(np.linalg.norm(np.asarray(extents_m, dtype=np.float64)))
+    except (TypeError, ValueError):
+        return math.inf
+    return radius_m if math.isfinite(radius_m) and np.size(extents_m) == 3 else math.inf
 
 
 def open_source(path: Path) -> ObjectSource:
@@ -70,6 +85,7 @@ def _release_source(path: Path) -> ObjectSource:
         kind="release",
         object_dirs={oid: release.object_dir(oid) for oid in kept},
         object_sets={oid: str(rows[oid].get("source") or "objects") for oid in kept},
+        object_radii_m={oid: bounding_radius_m(rows[oid].get("extents_m")) for oid in kept},
         hand_dir=release.hand_dir,
         hand_name=release.manifest.hand.name,
         params=read_sim_params(release.trial_params_path.parent),
@@ -92,6 +108,7 @@ def _workdir_source(path: Path) -> ObjectSource:
         kind="workdir",
         object_dirs={r["object_id"]: objects_dir(path) / r["object_id"] for r in accepted},
         object_sets={r["object_id"]: str(r.get("source") or "objects") for r in accepted},
+        object_radii_m={r["object_id"]: bounding_radius_m(r.get("extents_m")) for r in accepted},
         hand_dir=None,
         hand_name=hand_name,
         params=read_sim_params(trials_dir(path)),

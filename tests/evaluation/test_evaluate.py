@@ -90,6 +90,11 @@ def test_bad_rows_are_named_and_the_others_run(release, successes, tmp_path):
         "short theta": {**good, "joint_angles": good["joint_angles"][:5]},
         "nan": {**good, "wrist_translation": [float("nan"), 0.0, 0.0]},
         "beyond float32": {**good, "wrist_translation": [1e39, 0.0, 0.0]},  # Inf as float32
+        "absurdly far": {**good, "wrist_translation": [1e30, 0.0, 0.0]},  # finite as float32
+        "50 m away": {
+            **good,
+            "wrist_translation": [float(v) + 50.0 for v in good["wrist_translation"]],
+        },
         "bad quaternion": {**good, "wrist_quaternion_wxyz": [0.5, 0.0, 0.0, 0.0]},
         "far outside": {**good, "joint_angles": [float(v) - 0.1 for v in lower]},
         "near quaternion": {
@@ -117,6 +122,8 @@ def test_bad_rows_are_named_and_the_others_run(release, successes, tmp_path):
         "short theta": "joint_angles: 5 values, expected 20",
         "nan": "wrist_translation: NaN or Inf",
         "beyond float32": "wrist_translation: beyond float32's range",
+        "absurdly far": "wrist_translation: 1e+30 m from the object's origin, farther than",
+        "50 m away": "m within which the hand can touch it (object radius",
         "bad quaternion": "wrist_quaternion_wxyz: norm 0.5, not within 1e-3 of 1",
         "far outside": "outside the hand's limits",
     }
