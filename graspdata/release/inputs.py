@@ -60,7 +60,8 @@ def dataset_stage_key(
 ) -> str:
     """Key of the ``filter`` or ``split`` table: the inputs, ``[filter]`` and the split rule.
 
-    Both depend on both sections: the filter table carries each kept object's split sizes.
+    Both depend on both sections: the filter table carries each kept object's split sizes
+    (so the split stage rewrites it when the rule changes).
     """
     section = (config.filter or FilterStageConfig()).model_dump(mode="json")
     rule = {

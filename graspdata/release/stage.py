@@ -163,17 +163,28 @@ def check_recorded_settings(workdir: Path, config: PipelineConfig) -> None:
 def run_filter_stage(workdir: Path, config: PipelineConfig) -> FilterResult:
     """Decide every object; write ``WORKDIR/dataset/objects.parquet`` (release-objects)."""
     records, result = object_decisions(workdir, config)
+    _record_settings(workdir, config, "filter")
+    _write_filter_table(workdir, config, records, result)
+    return result
+
+
+def _write_filter_table(
+    workdir: Path, config: PipelineConfig, records: list[dict[str, Any]], result: FilterResult
+) -> None:
+    """Write the filter table unless its key is current.
+
+    Both stages call it: the table carries each kept object's split sizes, so a new split
+    rule (``graspdata split --ratios``) changes it as much as a new filter does.
+    """
     settings = split_settings(config)
     key = dataset_stage_key(workdir, config, settings, "filter")
     target = dataset_dir(workdir) / FILTER_TABLE
-    _record_settings(workdir, config, "filter")
     if table_key(target) == key:  # same inputs and settings: the table is up to date
-        return result
+        return
     rows = [decision_row(r, d, settings) for r, d in zip(records, result.decisions, strict=True)]
     with atomic_path(target) as tmp:
         table = pa.Table.from_pylist(rows, schema=arrow_schema(OBJECTS_SCHEMA))
         pq.write_table(with_key(table, key), tmp, compression="zstd")
-    return result
 
 
 @dataclass(frozen=True)
@@ -186,12 +197,16 @@ class SplitSummary:
 
 
 def run_split_stage(workdir: Path, config: PipelineConfig) -> SplitSummary:
-    """Assign every released grasp of the kept objects; write ``dataset/splits.parquet``."""
-    _, result = object_decisions(workdir, config)
+    """Assign every released grasp of the kept objects; write ``dataset/splits.parquet``.
+
+    The filter table's split sizes follow the new rule too (rewritten only if it changed).
+    """
+    records, result = object_decisions(workdir, config)
     settings = split_settings(config)
     key = dataset_stage_key(workdir, config, settings, "split")
     target = dataset_dir(workdir) / SPLITS_TABLE
     _record_settings(workdir, config, "split")
+    _write_filter_table(workdir, config, records, result)
     if table_key(target) == key:  # up to date: skip reading every trial row again
         table = pq.read_table(target, columns=["split"])
     else:

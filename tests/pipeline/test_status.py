@@ -1,0 +1,46 @@
+"""``graspdata status`` says what is true after the single-stage commands change a workdir."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pyarrow.parquet as pq
+from typer.testing import CliRunner
+
+from graspdata.cli.main import app
+from graspdata.runs.status import workdir_status
+from graspdata.stage import StageStatus
+
+
+def _invoke(*args: str):
+    result = CliRunner().invoke(app, ["--quiet", *args], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return result
+
+
+def _states(work: Path, releases: Path) -> dict[str, StageStatus]:
+    return {s.stage: s for s in workdir_status(work, releases)}
+
+
+def test_a_new_split_rule_leaves_the_filter_table_current(finished_run, tmp_path):
+    """The filter table carries each kept object's split sizes: ``split --ratios`` rewrites
+    them, so filter is not left stale, and the rule still reaches the release."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    _invoke("split", "-w", str(copy), "--ratios", "8:1:1")
+    states = _states(copy, releases)
+    assert states["filter"].state == "done", states["filter"]
+    assert states["split"].state == "done", states["split"]
+    decided = pq.read_table(copy / "dataset" / "objects.parquet").to_pylist()
+    assigned = pq.read_table(copy / "dataset" / "splits.parquet").to_pylist()
+    for row in (r for r in decided if r["kept"]):
+        mine = [a["split"] for a in assigned if a["object_id"] == row["object_id"]]
+        sizes = (mine.count("train"), mine.count("val"), mine.count("test"))
+        assert (row["n_train"], row["n_val"], row["n_test"]) == sizes
+    out = tmp_path / "out"
+    args = ["-w", str(copy), "--releases", str(out), "--data-cards", str(tmp_path / "cards")]
+    _invoke("release", *args, "--version", "2.0.0")
+    manifest = json.loads((out / "tiny" / "2.0.0" / "manifest.json").read_text())
+    assert manifest["split"]["ratios"] == {"train": 8.0, "val": 1.0, "test": 1.0}
