@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from collections import Counter
@@ -30,6 +31,7 @@ from graspdata.stage import (
     StageLine,
     StageStatus,
     StatusContext,
+    combine_counts,
 )
 from graspdata.tasks import run_tasks
 from graspdata.workdir import objects_dir
@@ -311,20 +313,63 @@ def _status(ctx: StatusContext) -> StageStatus:
     )
 
 
+def _folder_state(folder: Path, record: dict[str, Any]) -> str:
+    """``done``, ``pending`` (the folder, or a file its ``meta.json`` lists, is missing) or
+    ``stale`` (its ``meta.json`` is unreadable or another build's): what a rerun would find.
+
+    Existence checks and one small JSON file: the rerun hashes the files, status does not.
+    """
+    if record["status"] == "rejected" and record["cache_key"] is None:
+        return "done"  # its source could not be read: no folder was written
+    try:
+        meta = json.loads((folder / META_NAME).read_text())
+    except FileNotFoundError:
+        return "pending"
+    except (OSError, json.JSONDecodeError):
+        return "stale"
+    if (
+        not isinstance(meta, dict)
+        or (meta.get("record") or {}).get("cache_key") != record["cache_key"]
+    ):
+        return "stale"
+    if any(not (folder / name).is_file() for name in meta.get("files") or {}):
+        return "pending"
+    return "done"
+
+
 def objects_status(workdir: Path, run: LastRun) -> StageStatus:
-    """The object table's state (needs no config: ``graspdata objects build`` has none)."""
+    """The object table's state (needs no config: ``graspdata objects build`` has none).
+
+    A row counts as done only while its folder is there: a deleted folder (or a file of
+    one) is built again by the next run, so it is pending, not done.
+    """
     records = read_records(workdir)
     interrupted = run.interrupted_in("objects")
     if not records:
         return StageStatus("objects", "pending", detail="no object table yet")
+    built = objects_dir(workdir)
+    states = {r["object_id"]: _folder_state(built / r["object_id"], r) for r in records}
     rejected = [r["object_id"] for r in records if r["status"] == "rejected"]
+    present = [oid for oid, state in states.items() if state == "done"]
+    failed = len(set(present) & set(rejected))
+    done = len(present) - failed
+    pending = sum(state == "pending" for state in states.values())
+    stale = sum(state == "stale" for state in states.values())
     detail = f"{len(records)} objects in the table"
     if rejected:
         detail += "; rejected: " + ", ".join(rejected)
+    if pending or stale:
+        lost = [oid for oid, state in states.items() if state != "done"]
+        shown = ", ".join(lost[:5]) + (" …" if len(lost) > 5 else "")
+        detail += f"; not built in {built}: {shown} (a rerun builds them)"
     if interrupted:
         detail += "; the last run stopped inside this stage"
-    state = "partial" if interrupted else ("failed" if len(rejected) == len(records) else "done")
-    return StageStatus("objects", state, len(records) - len(rejected), 0, 0, len(rejected), detail)
+        state = "partial"
+    elif pending or stale:
+        state = combine_counts(done, pending, stale, 0)
+    else:
+        state = "failed" if failed == len(records) else "done"
+    return StageStatus("objects", state, done, pending, stale, failed, detail)
 
 
 STAGE = Stage("objects", _run, _line, _status)

@@ -44,3 +44,18 @@ def test_a_new_split_rule_leaves_the_filter_table_current(finished_run, tmp_path
     _invoke("release", *args, "--version", "2.0.0")
     manifest = json.loads((out / "tiny" / "2.0.0" / "manifest.json").read_text())
     assert manifest["split"]["ratios"] == {"train": 8.0, "val": 1.0, "test": 1.0}
+
+
+def test_a_missing_object_folder_or_file_is_not_done(finished_run, tmp_path):
+    """The object table is not the truth of the folders: one deleted (or a file of one) is
+    built again by the next run, so status counts it pending; no file is hashed for it."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    shutil.rmtree(copy / "objects" / "mesh_box")
+    objects = _states(copy, releases)["objects"]
+    assert (objects.state, objects.done, objects.pending) == ("partial", 2, 1), objects
+    assert "mesh_box" in objects.detail
+    (copy / "objects" / "mesh_can" / "cloud.npz").unlink()
+    objects = _states(copy, releases)["objects"]
+    assert (objects.state, objects.done, objects.pending) == ("partial", 1, 2), objects
+    assert "mesh_can" in objects.detail
