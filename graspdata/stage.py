@@ -81,7 +81,12 @@ class StageLine:
 
 @dataclass(frozen=True)
 class StageStatus:
-    """One stage of a workdir: ``state`` is done, partial, pending, stale or failed."""
+    """One stage of a workdir: ``state`` is done, partial, pending, stale or failed.
+
+    The counts are its items (objects, or 1 for a whole table or release) by what a rerun
+    would do with them. A stage held back by a stage it reads, or by a run stopped in it,
+    is pending with no item done: none is final until that is resolved.
+    """
 
     stage: str
     state: str

@@ -145,9 +145,7 @@ def _after_stopped_run(status: StageStatus, run: LastRun) -> StageStatus:
     publish leaves the earlier release in place, which looks published."""
     if status.state != "done" or status.stage not in run.stages_unfinished:
         return status
-    detail = "its last run stopped in it (an error or an interrupt)"
-    detail += f"; {status.detail}" if status.detail else ""
-    return replace(status, state="pending", detail=detail)
+    return _held_back(status, "its last run stopped in it (an error or an interrupt)")
 
 
 def _after_inputs(status: StageStatus, earlier: dict[str, StageStatus]) -> StageStatus:
@@ -160,10 +158,20 @@ def _after_inputs(status: StageStatus, earlier: dict[str, StageStatus]) -> Stage
         return status
     for read in STAGE_READS.get(status.stage, ()):
         if read in earlier and earlier[read].state != "done":
-            detail = f"waits for {read} ({earlier[read].state})"
-            detail += f"; {status.detail}" if status.detail else ""
-            return replace(status, state="pending", detail=detail)
+            return _held_back(status, f"waits for {read} ({earlier[read].state})")
     return status
+
+
+def _held_back(status: StageStatus, why: str) -> StageStatus:
+    """``status`` of a stage whose files look done but that is held back, as pending.
+
+    Its counts say so too: none of its items is final until what holds it back is done,
+    so its done items count as pending (a rerun keeps those whose key still matches; the
+    detail keeps what the files hold).
+    """
+    detail = f"{why}; {status.detail}" if status.detail else why
+    pending = status.pending + status.done
+    return replace(status, state="pending", done=0, pending=pending, detail=detail)
 
 
 def status_json(workdir: Path, releases_dir: Path | None = None) -> dict[str, Any]:

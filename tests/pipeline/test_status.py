@@ -59,3 +59,31 @@ def test_a_missing_object_folder_or_file_is_not_done(finished_run, tmp_path):
     objects = _states(copy, releases)["objects"]
     assert (objects.state, objects.done, objects.pending) == ("partial", 1, 2), objects
     assert "mesh_can" in objects.detail
+
+
+def test_a_held_back_stage_counts_nothing_done(finished_run, tmp_path):
+    """A stage that waits for its inputs, or that its last run stopped in, is pending, and
+    its counts say so: its done items count as pending (``status --json``)."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    (copy / "trials" / "mesh_box.parquet").unlink()
+    (copy / "candidates" / "mesh_box.parquet").unlink()  # simulate skips it: filter reads on
+    args = ["status", str(copy), "--releases", str(releases), "--json"]
+    stages = {s["stage"]: s for s in json.loads(_invoke(*args).output)["stages"]}
+    assert stages["sample"]["state"] == "partial"
+    for name in ("simulate", "release"):  # filter and split are stale on their own
+        stage = stages[name]
+        assert stage["state"] == "pending" and "waits for" in stage["detail"], stage
+        assert stage["done"] == 0 and stage["pending"] >= 1, stage
+    assert stages["simulate"]["pending"] == 2  # its two simulated objects
+    assert "published " in stages["release"]["detail"]  # what the files hold stays told
+
+    copy = shutil.copytree(work, tmp_path / "stopped")
+    log = sorted((copy / "logs").glob("run-*.jsonl"))[-1]
+    events = [json.loads(line) for line in log.read_text().splitlines()]
+    kept = [e for e in events if e["event"] != "run_end"]
+    kept = [e for e in kept if not (e["event"] == "stage_end" and e["stage"] == "release")]
+    log.write_text("".join(json.dumps(e) + "\n" for e in kept))  # stopped in the release
+    release = _states(copy, releases)["release"]
+    assert (release.state, release.done, release.pending) == ("pending", 0, 1), release
+    assert release.detail.startswith("its last run stopped in it")
