@@ -23,15 +23,24 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from graspdata.atomic import atomic_path, write_json_atomic
+from graspdata.atomic import atomic_path, sha256_file, sha256_json, write_json_atomic
 from graspdata.config import PipelineConfig, load_config, parse_config
 from graspdata.release.filter import FilterResult
-from graspdata.release.inputs import dataset_stage_key, table_key, with_key
+from graspdata.release.inputs import (
+    DATASET_STAGE_VERSION,
+    dataset_inputs,
+    dataset_stage_key,
+    table_key,
+    with_key,
+)
 from graspdata.release.layout import (
     DEFAULT_DATA_CARDS_DIR,
     DEFAULT_RELEASES_DIR,
+    FORMAT_VERSION,
+    MANIFEST,
     OBJECTS_SCHEMA,
     SPLITS,
+    release_dir,
 )
 from graspdata.release.plan import (
     PlanError,
@@ -45,7 +54,12 @@ from graspdata.release.plan import (
 from graspdata.release.publish import publication_state
 from graspdata.release.split import split_table
 from graspdata.release.trials import read_trial_params, read_trials
-from graspdata.release.writer import ReleaseExistsError, ReleaseSummary, write_release
+from graspdata.release.writer import (
+    LABEL_AUDIT_NAME,
+    ReleaseExistsError,
+    ReleaseSummary,
+    write_release,
+)
 from graspdata.resources import pipeline_path
 from graspdata.schemas import arrow_schema
 from graspdata.stage import (
@@ -56,7 +70,7 @@ from graspdata.stage import (
     StatusContext,
     parquet_rows,
 )
-from graspdata.workdir import RESOLVED_CONFIG, dataset_dir, trial_path
+from graspdata.workdir import RESOLVED_CONFIG, dataset_dir, trial_path, trials_dir
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +78,7 @@ FILTER_TABLE = "objects.parquet"
 SPLITS_TABLE = "splits.parquet"
 SPLITS_SCHEMA = "splits"
 SETTINGS_FILE = "settings.json"
+PUBLISHED_FILE = "published.json"  # what release this workdir published, from what inputs
 FILTER_SPLIT = ("filter", "split")  # the sections settings.json records
 
 
@@ -250,10 +265,71 @@ def run_release_stage(
             )
     check_recorded_settings(workdir, config)
     plan = plan_release(workdir, config, version=force_version)
+    inputs_sha256 = release_inputs_key(workdir, config)  # what the plan was made from
     planned = time.perf_counter()
     summary = write_release(plan, releases_dir, data_cards_dir, verify=verify)
+    _record_publication(workdir, plan.name, plan.version, summary, inputs_sha256)
     summary.seconds = {"plan": planned - start, "write": time.perf_counter() - planned}
     return summary
+
+
+def release_inputs_key(workdir: Path, config: PipelineConfig) -> str:
+    """What a release of ``workdir`` is built from, by the keys the stages wrote.
+
+    The objects' and trials' keys, the trial params and label audit, the filter and split
+    settings, the config sections the manifest records and the release format, but not the
+    release's name or version: a release published under ``--force`` compares with the
+    configured one. Keys, not bytes: status computes it too.
+    """
+    config = effective_config(config)
+    sections = config.resolved_for("release")
+    release = {k: v for k, v in sections.get("release", {}).items() if k not in ("name", "version")}
+    audit = trials_dir(workdir) / LABEL_AUDIT_NAME
+    return sha256_json(
+        {
+            "versions": [FORMAT_VERSION, DATASET_STAGE_VERSION],  # what the code makes of them
+            "inputs": dataset_inputs(workdir),
+            "label_audit": sha256_file(audit) if audit.is_file() else None,
+            "config": {**sections, "release": release, **dataset_settings(config)},
+        }
+    )
+
+
+def published_path(workdir: Path) -> Path:
+    """``WORKDIR/dataset/published.json``: the releases this workdir published."""
+    return dataset_dir(workdir) / PUBLISHED_FILE
+
+
+def read_publications(workdir: Path) -> dict[str, Any]:
+    """``{"last": "<name>/<version>", "releases": {"<name>/<version>": {...}}}``.
+
+    Each release's ``content_sha256`` (its manifest's) and ``inputs_sha256``
+    (``release_inputs_key`` when it was published); empty when none is recorded or the
+    file is unreadable (status then vouches for no release).
+    """
+    try:
+        data = json.loads(published_path(workdir).read_text())
+    except (OSError, json.JSONDecodeError):
+        data = None
+    if not isinstance(data, dict) or not isinstance(data.get("releases"), dict):
+        return {"last": None, "releases": {}}
+    return data
+
+
+def _record_publication(
+    workdir: Path, name: str, version: str, summary: ReleaseSummary, inputs_sha256: str
+) -> None:
+    """Note what was published from which inputs (also an identical republish: it is the
+    release the present inputs make), so that status can tell a current release."""
+    data = read_publications(workdir)
+    label = f"{name}/{version}"
+    data["releases"][label] = {
+        "path": str(Path(summary.path).resolve()),
+        "content_sha256": summary.content_sha256,
+        "inputs_sha256": inputs_sha256,
+    }
+    data["last"] = label
+    write_json_atomic(published_path(workdir), data)
 
 
 def _run_filter(ctx: StageContext) -> FilterResult:
@@ -331,22 +407,53 @@ def _dataset_status(ctx: StatusContext, stage: str) -> StageStatus:
 
 
 def _release_status(ctx: StatusContext) -> StageStatus:
-    from graspdata.atomic import sha256_file
-    from graspdata.release.layout import MANIFEST, release_dir
-
-    config = ctx.config
-    release = effective_config(config).release
+    """Done only when the configured version is published and is the release this workdir
+    published from its present inputs; stale when the workdir changed since, or the
+    folder holds another release. A different version published last is named."""
+    config = with_recorded_settings(ctx.workdir, ctx.config)
+    release = config.release
     assert release is not None
     name = release.name or config.pipeline.name
     target = release_dir(ctx.releases_dir, name, release.version)
     logged = ctx.run.release_path  # where a run published it, if this name and version
     if logged is not None and Path(logged).parts[-2:] == (name, release.version):
         target = Path(logged)
+    published = read_publications(ctx.workdir)
+    current = release_inputs_key(ctx.workdir, config)
+    label = f"{name}/{release.version}"
+    last = _last_published(published, label, current)
     manifest = Path(target) / MANIFEST
-    if manifest.is_file():
-        detail = f"published {target} (sha256 {sha256_file(manifest)[:12]})"
-        return StageStatus("release", "done", 1, detail=detail)
-    return StageStatus("release", "pending", pending=1, detail=f"{target} not published")
+    if not manifest.is_file():
+        return StageStatus("release", "pending", pending=1, detail=f"{target} not published{last}")
+    content = sha256_file(manifest)
+    record = published["releases"].get(label)
+    if not isinstance(record, dict) or record.get("content_sha256") != content:
+        why = "is not the release" if isinstance(record, dict) else "is not recorded as one"
+        detail = (
+            f"{target} (sha256 {content[:12]}) {why} this workdir published{last}; "
+            "a rerun builds it and compares: identical content is confirmed"
+        )
+        return StageStatus("release", "stale", stale=1, detail=detail)
+    if record.get("inputs_sha256") != current:
+        detail = (
+            f"{target} was published from an earlier state of this workdir (objects, "
+            f"trials or settings changed since){last}"
+        )
+        return StageStatus("release", "stale", stale=1, detail=detail)
+    detail = f"published {target} (sha256 {content[:12]}){last}"
+    return StageStatus("release", "done", 1, detail=detail)
+
+
+def _last_published(published: dict[str, Any], configured: str, current: str) -> str:
+    """``; last published <name> <version> (...) from the present state`` when the
+    release this workdir published last is not the configured one, else ''."""
+    last = published.get("last")
+    record = published["releases"].get(last) if isinstance(last, str) else None
+    if last == configured or not isinstance(record, dict):
+        return ""
+    state = "the present" if record.get("inputs_sha256") == current else "an earlier"
+    name, _, version = last.rpartition("/")
+    return f"; last published {name} {version} ({record.get('path')}) from {state} state"
 
 
 FILTER = Stage(

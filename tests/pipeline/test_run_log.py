@@ -89,8 +89,7 @@ def test_status_tells_done_partial_and_stale(finished_run, tmp_path):
     assert data["last_run"]["finished"] is True
     assert [s["state"] for s in data["stages"]][:3] == ["done", "done", "partial"]
     release = data["stages"][5]  # published, but not what the workdir would publish now
-    assert release["state"] == "pending" and "waits for simulate (partial)" in release["detail"]
-    assert "published " in release["detail"]
+    assert release["state"] == "stale" and "earlier state of this workdir" in release["detail"]
 
     (copy / "objects" / "objects.parquet").unlink()  # as a run stopped in the object stage
     states = {s.stage: (s.state, s.detail) for s in workdir_status(copy, releases)}
@@ -196,7 +195,7 @@ def test_status_follows_the_configured_release_and_a_run_that_stopped(finished_r
     (copy / "pipeline.resolved.json").write_text(json.dumps(resolved))
     states = {s.stage: s for s in workdir_status(copy)}
     assert states["release"].state == "pending"
-    assert states["release"].detail.endswith("2.0.0 not published"), states["release"]
+    assert "2.0.0 not published; last published tiny 1.0.0" in states["release"].detail
     resolved["release"]["version"] = "1.0.0"
     (copy / "pipeline.resolved.json").write_text(json.dumps(resolved))
     assert {s.stage: s.state for s in workdir_status(copy)}["release"] == "done"

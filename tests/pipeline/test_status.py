@@ -66,16 +66,16 @@ def test_a_held_back_stage_counts_nothing_done(finished_run, tmp_path):
     its counts say so: its done items count as pending (``status --json``)."""
     work, releases, _ = finished_run
     copy = shutil.copytree(work, tmp_path / "work")
-    (copy / "trials" / "mesh_box.parquet").unlink()
-    (copy / "candidates" / "mesh_box.parquet").unlink()  # simulate skips it: filter reads on
+    shutil.rmtree(copy / "objects" / "mesh_box")  # the next run builds it again
     args = ["status", str(copy), "--releases", str(releases), "--json"]
     stages = {s["stage"]: s for s in json.loads(_invoke(*args).output)["stages"]}
-    assert stages["sample"]["state"] == "partial"
-    for name in ("simulate", "release"):  # filter and split are stale on their own
+    assert stages["objects"]["state"] == "partial"
+    for name in ("sample", "simulate", "filter", "split", "release"):
         stage = stages[name]
-        assert stage["state"] == "pending" and "waits for" in stage["detail"], stage
+        assert stage["state"] == "pending", stage
+        assert stage["detail"].startswith("waits for objects (partial)"), stage
         assert stage["done"] == 0 and stage["pending"] >= 1, stage
-    assert stages["simulate"]["pending"] == 2  # its two simulated objects
+    assert stages["sample"]["pending"] == 3  # its three sampled objects
     assert "published " in stages["release"]["detail"]  # what the files hold stays told
 
     copy = shutil.copytree(work, tmp_path / "stopped")
@@ -87,3 +87,32 @@ def test_a_held_back_stage_counts_nothing_done(finished_run, tmp_path):
     release = _states(copy, releases)["release"]
     assert (release.state, release.done, release.pending) == ("pending", 0, 1), release
     assert release.detail.startswith("its last run stopped in it")
+
+
+def test_the_release_is_done_only_as_built_from_the_present_workdir(finished_run, tmp_path):
+    """Done: the configured version exists and is what this workdir published from its
+    present inputs. A new split makes it stale; a ``--force`` version published after is
+    named, and is done once it is the configured one."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    moved = shutil.copytree(releases, tmp_path / "releases")  # a release is known by content
+    assert _states(copy, moved)["release"].state == "done"
+    _invoke("split", "-w", str(copy), "--ratios", "8:1:1")
+    release = _states(copy, moved)["release"]
+    assert (release.state, release.done, release.stale) == ("stale", 0, 1), release
+    assert "earlier state of this workdir" in release.detail
+    args = ["-w", str(copy), "--releases", str(moved), "--data-cards", str(tmp_path / "cards")]
+    _invoke("release", *args, "--force", "1.0.1")
+    release = _states(copy, moved)["release"]
+    assert release.state == "stale", release
+    assert "last published tiny 1.0.1" in release.detail
+    assert release.detail.endswith("from the present state")
+    resolved = json.loads((copy / "pipeline.resolved.json").read_text())
+    resolved["release"]["version"] = "1.0.1"
+    (copy / "pipeline.resolved.json").write_text(json.dumps(resolved))
+    release = _states(copy, moved)["release"]
+    assert (release.state, release.done) == ("done", 1), release
+    manifest = moved / "tiny" / "1.0.1" / "manifest.json"  # replaced by another workdir's
+    manifest.write_text(manifest.read_text().replace('"tiny"', '"tiny" '))
+    release = _states(copy, moved)["release"]
+    assert release.state == "stale" and "not the release this workdir published" in release.detail
