@@ -126,6 +126,8 @@ def workdir_status(workdir: Path, releases_dir: Path | None = None) -> list[Stag
     looked for in ``releases_dir``, else where the last run published, else ./releases."""
     workdir = Path(workdir)
     run = last_run(workdir)
+    if releases_dir is not None:  # the folder asked for, not the one the log names
+        run = replace(run, release_path=None)
     releases_dir = releases_dir or run.releases_dir or DEFAULT_RELEASES_DIR
     config = load_resolved(workdir)
     if config is None:

@@ -199,6 +199,9 @@ def test_status_follows_the_configured_release_and_a_run_that_stopped(finished_r
     resolved["release"]["version"] = "1.0.0"
     (copy / "pipeline.resolved.json").write_text(json.dumps(resolved))
     assert {s.stage: s.state for s in workdir_status(copy)}["release"] == "done"
+    elsewhere = {s.stage: s for s in workdir_status(copy, tmp_path / "elsewhere")}
+    assert elsewhere["release"].state == "pending"  # the folder asked for, not the logged one
+    assert str(tmp_path / "elsewhere") in elsewhere["release"].detail
     log = run_logs(copy)[-1]  # as a run whose publish was refused: release started, no end
     events = [e for e in read_events(log) if e["event"] not in ("stage_end", "run_end")]
     events += [e for e in read_events(log) if e["event"] == "stage_end" and e["stage"] != "release"]
