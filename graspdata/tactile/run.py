@@ -199,8 +199,11 @@ def _status(ctx: StatusContext) -> StageStatus:
         section = tactile_settings(ctx.config)
         name = section.name or f"{ctx.config.pipeline.name}-tactile"
         unpublished = unpublished_detail(ctx.releases_dir, name, section.version)
-        if unpublished:  # simulated, but the release was refused or never made
-            return StageStatus("tactile", "pending", done, 1, detail=f"{detail}; {unpublished}")
+        if unpublished:  # simulated, but the release was refused or never made: no job is
+            # final until it is published (the held-back rule of graspdata.runs.status)
+            return StageStatus(
+                "tactile", "pending", pending=done, detail=f"{detail}; {unpublished}"
+            )
     return StageStatus("tactile", state, done, pending, stale, failed, detail)
 
 

@@ -74,6 +74,7 @@ image_height_px = 24
     elsewhere = {s.stage: s for s in workdir_status(tmp_path / "w", tmp_path / "other")}
     assert elsewhere["tactile"].state == "pending"  # simulated, but not published there
     assert elsewhere["tactile"].detail.endswith("not published")
+    assert (elsewhere["tactile"].done, elsewhere["tactile"].pending) == (0, jobs)
 
     # a job whose shard cannot be written fails as a task: reported, not a traceback
     (shard,) = [p for p in (tmp_path / "w" / "tactile").rglob("*__empty.npz")][:1]
