@@ -116,10 +116,14 @@ def check_checksums(
             except (OSError, ValueError):  # unreadable: file-hashes and table-schemas say so
                 continue
             if missing:
+                columns = list(missing)
+                groups = sorted({g for found in missing.values() for g in found})
                 message = (
-                    f"Parquet pages without CRC32 checksums (columns {missing[:3]}"
-                    f"{'…' if len(missing) > 3 else ''}); format {manifest['format_version']} "
-                    "writes them (graspdata.release.integrity.PARQUET_WRITE)"
+                    f"Parquet pages without CRC32 checksums (columns {columns[:3]}"
+                    f"{'…' if len(columns) > 3 else ''}; row groups {groups[:5]}"
+                    f"{'…' if len(groups) > 5 else ''}); format {manifest['format_version']} "
+                    "writes them "
+                    "(graspdata.release.integrity.PARQUET_WRITE)"
                 )
                 report.add("checksums", relpath, message)
         elif path.name == "zarr.json" and any(p.endswith(".zarr") for p in Path(relpath).parts):

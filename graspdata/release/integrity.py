@@ -80,24 +80,28 @@ def _page_header_has_crc(data: bytes) -> bool | None:
         return None
 
 
-def parquet_columns_without_crc(path: Path) -> list[str]:
-    """The columns of ``path`` whose first page carries no CRC32 (pyarrow's metadata says
-    nothing of page checksums, so each column's first page header of the first row group is
-    read: a few bytes per column). A writer sets checksums for all pages or none."""
+def parquet_columns_without_crc(path: Path) -> dict[str, list[int]]:
+    """The columns of ``path`` with pages that carry no CRC32, each with the row groups
+    where its first page has none (pyarrow's metadata says nothing of page checksums, so
+    the first page header of every column chunk is read: a few bytes per column and row
+    group). A writer sets checksums for all pages or none, but one file can hold row groups
+    of two writers (appended to, or spliced from row groups of other files), so every row
+    group is probed, not only the first."""
     metadata = pq.ParquetFile(path).metadata
-    if metadata.num_row_groups == 0 or metadata.row_group(0).num_rows == 0:
-        return []
-    group = metadata.row_group(0)
-    missing = []
+    missing: dict[str, list[int]] = {}
     with path.open("rb") as file:
-        for index in range(group.num_columns):
-            column = group.column(index)
-            offset = column.data_page_offset
-            if column.has_dictionary_page and column.dictionary_page_offset:
-                offset = min(offset, column.dictionary_page_offset)
-            file.seek(offset)
-            if not _page_header_has_crc(file.read(_PAGE_HEADER_PEEK)):
-                missing.append(column.path_in_schema)
+        for group_index in range(metadata.num_row_groups):
+            group = metadata.row_group(group_index)
+            if group.num_rows == 0:
+                continue
+            for index in range(group.num_columns):
+                column = group.column(index)
+                offset = column.data_page_offset
+                if column.has_dictionary_page and column.dictionary_page_offset:
+                    offset = min(offset, column.dictionary_page_offset)
+                file.seek(offset)
+                if not _page_header_has_crc(file.read(_PAGE_HEADER_PEEK)):
+                    missing.setdefault(column.path_in_schema, []).append(group_index)
     return missing
 
 

@@ -22,7 +22,8 @@ import zarr
 
 from graspdata.atomic import sha256_json
 from graspdata.checks import check_release
-from graspdata.release.integrity import PARQUET_WRITE, zarr_chunk_codecs
+from graspdata.release.grasp_files import parquet_options
+from graspdata.release.integrity import PARQUET_READ, PARQUET_WRITE, zarr_chunk_codecs
 from graspdata.stream import ReleaseFormatError, open_release
 from graspdata.trial_params import sim_params_from_json
 from tests.release.corrupt import (
@@ -97,6 +98,47 @@ def _objects_without_page_checksums(root: Path) -> None:
     """objects.parquet rewritten as it was, by a plain ``pq.write_table`` (no page CRCs)."""
     path = root / "objects.parquet"
     pq.write_table(pq.read_table(path), path, compression="zstd")
+    save_manifest(root, load_manifest(root))
+
+
+def _later_row_groups_without_page_checksums(root: Path) -> None:
+    """The part's row groups after the first replaced by the same row groups written without
+    page CRCs, as a tool that copies row groups from another file leaves them: each column
+    chunk of a copy without checksums overwrites the original's at its offset (the original
+    is the longer by the CRCs; zeros fill the rest), so the footer, and every value read,
+    stay the same."""
+    path = root / PART
+    table = pq.read_table(path)
+    original = pq.ParquetFile(path).metadata
+    plain = root / "plain.parquet"
+    groups = [pq.ParquetFile(path).read_row_group(i) for i in range(original.num_row_groups)]
+    options = {**parquet_options(table.schema), "write_page_checksum": False}
+    with pq.ParquetWriter(plain, table.schema, **options) as writer:
+        for group in groups:
+            writer.write_table(group, row_group_size=max(group.num_rows, 1))
+    copied, data = pq.ParquetFile(plain).metadata, bytearray(path.read_bytes())
+    plain_data = plain.read_bytes()
+    plain.unlink()
+
+    def start(column: pq.ColumnChunkMetaData) -> int:
+        offset = column.data_page_offset
+        if column.has_dictionary_page and column.dictionary_page_offset:
+            offset = min(offset, column.dictionary_page_offset)
+        return offset
+
+    assert original.num_row_groups > 1
+    for group in range(1, original.num_row_groups):
+        for index in range(original.num_columns):
+            ours, theirs = (
+                original.row_group(group).column(index),
+                copied.row_group(group).column(index),
+            )
+            chunk = plain_data[start(theirs) : start(theirs) + theirs.total_compressed_size]
+            size = ours.total_compressed_size
+            assert len(chunk) < size
+            data[start(ours) : start(ours) + size] = chunk + bytes(size - len(chunk))
+    path.write_bytes(bytes(data))
+    assert pq.read_table(path, **PARQUET_READ).equals(table)  # reads as before
     save_manifest(root, load_manifest(root))
 
 
@@ -370,6 +412,14 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         _objects_without_page_checksums,
         "checksums",
         "objects.parquet: Parquet pages without CRC32 checksums",
+        False,
+    ),
+    (
+        "a part's later row groups without page checksums",
+        _later_row_groups_without_page_checksums,
+        "checksums",
+        f"{PART}: Parquet pages without CRC32 checksums (columns ['grasp_id', 'object_id', "
+        "'split']…; row groups [1, 2, 3, 4, 5]…)",
         False,
     ),
     (
