@@ -48,6 +48,12 @@ LARGEST_WIDTHS = 5
 OBJECT_TASKS = 10
 WIDTH_TASKS = {"width5": 5, "width10": 10}
 TASK_TABLE = "tasks.parquet"
+# Why the Shape and Object benchmarks leave a usable image out (excluded_image_ids keys);
+# the reasons every benchmark shares are the source's (an unreadable file, no positive).
+NO_LABEL = "no z.txt entry"
+UNMAPPED = "category not in shape map"
+NOT_SELECTED = "object not selected"
+OWN_EXCLUSIONS = {"shape": (NO_LABEL, UNMAPPED), "object": (NO_LABEL, NOT_SELECTED)}
 MANIFEST = "manifest.json"
 # Every manifest names its kind and format version the same way (graspdata.release.kinds).
 
@@ -297,7 +303,7 @@ def object_benchmark(
         ),
     )
     not_chosen = tuple(sorted(i.image_id for o in ranked[n_tasks:] for i in by_object[o]))
-    excluded = {"no z.txt entry": tuple(unlabelled), "object not selected": not_chosen}
+    excluded = {NO_LABEL: tuple(unlabelled), NOT_SELECTED: not_chosen}
     notes = {"objects_available": len(ranked)}
     if len(ranked) < n_tasks:
         notes["fewer_objects_than_tasks"] = f"only {len(ranked)} objects; {n_tasks} wanted"
@@ -374,6 +380,22 @@ def load_shape_map(override: Path | None = None) -> ShapeMap:
     return ShapeMap(dict(sorted(mapping.items())), tuple(sources))
 
 
+def recorded_shape_map(sources: Sequence[Mapping[str, Any]]) -> ShapeMap | None:
+    """The shape map a Shape benchmark's manifest names (``notes.shape_map``), when every file
+    it lists is here with the sha256 it recorded: the shipped map (by its place in the package)
+    and an override at its path. None when one is not (another graspdata's shipped map, an
+    override left on another machine): the benchmark's map cannot be had."""
+    mapping: dict[str, str] = {}
+    for source in sources:
+        shipped = source.get("role") == "shipped"
+        path = shipped_shape_map_path() if shipped else Path(str(source.get("path")))
+        if not path.is_file() or sha256_file(path) != source.get("sha256"):
+            return None
+        entries, replaces = read_shape_map_file(path)
+        mapping = entries if shipped or replaces else {**mapping, **entries}
+    return ShapeMap(dict(sorted(mapping.items())), tuple(sources)) if sources else None
+
+
 def shape_benchmark(
     images: Sequence[ImageRecord], shape_map: ShapeMap, name: str = "shape"
 ) -> Benchmark:
@@ -411,8 +433,8 @@ def shape_benchmark(
     if empty:  # a small object set lacks some shapes; warned, and named in the manifest
         notes["empty_tasks"] = empty
     excluded = {
-        "no z.txt entry": tuple(unlabelled),
-        "category not in shape map": tuple(sorted(i for ids in unmapped.values() for i in ids)),
+        NO_LABEL: tuple(unlabelled),
+        UNMAPPED: tuple(sorted(i for ids in unmapped.values() for i in ids)),
     }
     return Benchmark(name, tasks, rules, _non_empty(excluded), notes)
 

@@ -5,7 +5,9 @@ every listed file with its size and sha256, and nothing unlisted. Here: each ben
 folder is complete and agrees with the release manifest; each task table has its schema
 and the benchmark's tasks; counts agree at every level; every task's validation images
 are exactly the ones the documented split rule draws; no image is in two tasks or both
-in a task and left out; and the data card.
+in a task and left out; every task holds the images its partition rule gives it and
+every benchmark partitions the source's images (:mod:`graspdata.cornell.membership`); and
+the data card.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from graspdata.cornell.benchmarks import (
     split_ids,
     split_seed,
 )
+from graspdata.cornell.membership import check_membership, check_source_images
 from graspdata.cornell.release import (
     BENCHMARKS_DIR,
     DATA_CARD,
@@ -46,9 +49,20 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("task-counts", "task, benchmark and release counts agree with the task tables"),
     ("task-splits", "every task's validation images are the ones the split rule draws"),
     ("image-unique", "no image is in two tasks, or in a task and left out"),
+    (
+        "task-membership",
+        "every task holds the images its benchmark's partition rule gives it, by the labels "
+        "of the task tables (Shape by the shape map, Object by object, Width by the binning)",
+    ),
+    (
+        "source-images",
+        "every benchmark's tasks and left-out images are the source's images, as many as the "
+        "manifest states and the same in every benchmark",
+    ),
     ("data-card", "data_card.md has front matter and the datasheet sections"),
 )
 _TABLE_CHECKS = ("task-tables", "task-counts", "task-splits", "image-unique")
+_RELEASE_CHECKS = ("task-membership", "source-images")
 
 
 def _read_benchmark(
@@ -179,6 +193,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
         for folder in sorted((root / BENCHMARKS_DIR).iterdir()):
             if folder.name not in manifest.benchmarks:
                 report.add("benchmark-files", f"{BENCHMARKS_DIR}/{folder.name}", "not a benchmark")
+    tables: dict[str, tuple[dict[str, Any], list[dict[str, Any]]]] = {}
     for name in manifest.benchmarks:
         folder, read = benchmark_path(name), None
         with report.guard("benchmark-files", folder):
@@ -188,6 +203,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
                 report.skip(check, f"{folder} is incomplete or unreadable")
             continue
         info, rows = read
+        tables[name] = read
         with report.guard("task-tables", folder):
             _check_table(folder, info, rows, report)
         with report.guard("task-counts", folder):
@@ -196,6 +212,13 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
             _check_splits(folder, name, info, rows, report)
         with report.guard("image-unique", folder):
             _check_unique(folder, info, rows, report)
+    if not tables:
+        for check in _RELEASE_CHECKS:
+            report.skip(check, "no benchmark folder is complete and readable")
+    with report.guard("task-membership", BENCHMARKS_DIR):
+        check_membership(tables, report)
+    with report.guard("source-images", BENCHMARKS_DIR):
+        check_source_images(tables, manifest, report)
     with report.guard("data-card", DATA_CARD):
         check_data_card(root, report)
 

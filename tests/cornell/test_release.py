@@ -64,9 +64,11 @@ def test_a_published_benchmark_streams_as_experiences(workdir):
     assert sum(len(t.train) + len(t.val) for t in tasks) == 10
 
 
-def _edit_table(edit: Callable[[list[dict]], list[dict]]) -> Callable[[Path], None]:
+def _edit_table(
+    edit: Callable[[list[dict]], list[dict]], benchmark: str = BENCHMARK
+) -> Callable[[Path], None]:
     def corrupt(root: Path) -> None:
-        path = root / "benchmarks" / BENCHMARK / "tasks.parquet"
+        path = root / "benchmarks" / benchmark / "tasks.parquet"
         table = pq.read_table(path)
         rows = pa.Table.from_pylist(edit(table.to_pylist()), schema=table.schema)
         pq.write_table(rows, path, **PARQUET_WRITE)
@@ -140,6 +142,58 @@ def _stray_folder(root: Path) -> None:
     save_manifest(root, load_manifest(root))
 
 
+def _move_image(image_id: int, task_index: int) -> Callable[[list[dict]], list[dict]]:
+    """The row of ``image_id`` moved into the task at ``task_index`` (name and index)."""
+
+    def edit(rows: list[dict]) -> list[dict]:
+        task = next(r["task"] for r in rows if r["task_index"] == task_index)
+        return [
+            {**r, "task": task, "task_index": task_index} if r["image_id"] == image_id else r
+            for r in rows
+        ]
+
+    return edit
+
+
+def _swap_images(a: int, b: int) -> Callable[[list[dict]], list[dict]]:
+    """Images ``a`` and ``b`` trade tasks (and splits): every count stays."""
+
+    def edit(rows: list[dict]) -> list[dict]:
+        places = {r["image_id"]: {k: r[k] for k in ("task", "task_index", "split")} for r in rows}
+        places[a], places[b] = places[b], places[a]
+        return [{**r, **places[r["image_id"]]} for r in rows]
+
+    return edit
+
+
+def _image_lost(root: Path) -> None:
+    """A train image of the Shape benchmark dropped from its table and from every count
+    (its task's, the benchmark's, the release summary's): only the source's size is left to
+    tell, and the images the rule puts in that task."""
+    path = root / "benchmarks" / "shape" / "tasks.parquet"
+    table = pq.read_table(path)
+    rows = table.to_pylist()
+    lost = next(r for r in rows if r["split"] == "train")
+    kept = [r for r in rows if r is not lost]
+    pq.write_table(pa.Table.from_pylist(kept, schema=table.schema), path, **PARQUET_WRITE)
+    info_path = root / "benchmarks" / "shape" / "manifest.json"
+    info = json.loads(info_path.read_text())
+    task = next(t for t in info["tasks"] if t["index"] == lost["task_index"])
+    task["n_images"] -= 1
+    task["n_train"] -= 1
+    info["counts"]["images_in_tasks"] -= 1
+    info["counts"]["train"] -= 1
+    info_path.write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
+    manifest = load_manifest(root)
+    manifest["benchmarks"]["shape"]["images"] -= 1
+    manifest["benchmarks"]["shape"]["train"] -= 1
+    save_manifest(root, manifest)
+
+
+def _more_source_images(manifest: dict) -> None:
+    manifest["source"]["images"] += 1
+
+
 BENCHMARK_FILE = f"benchmarks/{BENCHMARK}/manifest.json"
 TABLE_FILE = f"benchmarks/{BENCHMARK}/tasks.parquet"
 T, B, M = TABLE_FILE, BENCHMARK_FILE, "manifest.json"
@@ -154,6 +208,42 @@ CORRUPTIONS = {
     "task order": (_edit_json(M, _swap_order), "benchmark-files", "task_order", B),
     "release summary": (_edit_json(M, _bump_summary), "task-counts", f"benchmarks.{BENCHMARK}", M),
     "benchmark folder removed": (_drop_benchmark, "benchmark-files", "missing", T),
+    "image in another shape's task": (
+        _edit_table(_move_image(104, 3), "shape"),
+        "task-membership",
+        "image 104: category 'box' is in task round, the shape map gives rectangular",
+        "benchmarks/shape/tasks.parquet",
+    ),
+    "image in another object's task": (
+        _edit_table(_move_image(103, 1), "object"),
+        "task-membership",
+        "image 103: object 1 is in task object-2 of object 2",
+        "benchmarks/object/tasks.parquet",
+    ),
+    "width tasks of another score order": (
+        _edit_table(_swap_images(101, 109)),
+        "task-membership",
+        "cut from one score order they share",
+        "benchmarks/width10/tasks.parquet",
+    ),
+    "width task sizes not the binning's": (
+        _edit_table(_move_image(101, 2)),
+        "task-membership",
+        "task sizes [1, 2, 3, 2, 2], the binning's for 10 images are [2, 2, 2, 2, 2]",
+        B,
+    ),
+    "image lost from a task and every count": (
+        _image_lost,
+        "source-images",
+        "counts.images_in_source = 10, its tasks and left-out images are 9",
+        "benchmarks/shape/manifest.json",
+    ),
+    "source images not the benchmarks'": (
+        _edit_json(M, _more_source_images),
+        "source-images",
+        "the release manifest's source.images = 11",
+        B,
+    ),
     "folder of no benchmark": (
         _stray_folder,
         "benchmark-files",
