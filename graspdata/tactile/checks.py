@@ -6,7 +6,8 @@ this kind's: the trial table against
 its schema, labels against the recorded sequences (a drop time is where the stored
 displacement first crosses the drop threshold; slip precedes the drop), the complete
 condition grid, counts, the per-object 80:20 split, the Zarr arrays' shapes, chunks and
-values, the assets needed to re-simulate, and the data card.
+values (joint angles inside the shipped hand's ranges, actuator forces within the force
+level's limits), the assets needed to re-simulate, and the data card.
 """
 
 from __future__ import annotations
@@ -27,7 +28,9 @@ from graspdata.checks.assets import (
     check_object_mesh,
     check_object_model,
 )
+from graspdata.checks.grasps import COUPLING_TOLERANCE_RAD, JOINT_LIMIT_TOLERANCE_RAD
 from graspdata.checks.report import CheckReport
+from graspdata.hands.spec import HandSpec, load_hand_spec
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.paths import path_problem
 from graspdata.release.split import assign_splits, split_counts
@@ -35,7 +38,7 @@ from graspdata.schemas import table_problems
 from graspdata.tactile import layout
 from graspdata.tactile.conditions import object_conditions
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
-from graspdata.tactile.protocol import tactile_params_problems
+from graspdata.tactile.protocol import protocol_from_overrides, tactile_params_problems
 from graspdata.trial_params import ADDED_FIELDS, settings_differences
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
@@ -49,6 +52,15 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ),
     ("arrays", "trials.zarr arrays: names, shapes, dtypes, one chunk per trial, trial order"),
     ("finite-values", "sequences are finite; tactile forces and depth are non-negative"),
+    (
+        "joint-limits",
+        "joint sequences lie inside the shipped hand's joint ranges (0.01 rad) and coupled "
+        "joints follow their leaders",
+    ),
+    (
+        "actuator-forces",
+        "actuator forces lie within the force level's share of the shipped hand's force limits",
+    ),
     ("labels", "drop times, slip onsets and outcomes agree with the recorded displacement"),
     (
         "assets",
@@ -347,6 +359,125 @@ def _check_summaries(
             )
 
 
+def _release_hand(root: Path, manifest: TactileManifest) -> HandSpec | None:
+    """The hand the release ships (its folder ``layout.hand``), or None when it does not load
+    (the assets check names why)."""
+    try:
+        return load_hand_spec(root / manifest.layout.hand)
+    except (ValueError, KeyError, OSError):
+        return None
+
+
+def _trial_rows(rows: list[dict[str, Any]], n_trials: int) -> list[dict[str, Any] | None]:
+    """The table row of each array index (``row``), None where none has it."""
+    by_index: list[dict[str, Any] | None] = [None] * n_trials
+    for row in rows:
+        if 0 <= row["row"] < n_trials:
+            by_index[row["row"]] = row
+    return by_index
+
+
+def _report_trials(
+    report: CheckReport,
+    check: str,
+    bad: np.ndarray,
+    trials: list[dict[str, Any] | None],
+    message: str,
+) -> None:
+    """One problem for the trials ``bad`` (indices), naming the first and how many."""
+    first = trials[int(bad[0])]
+    where = f"trial {first['trial_id']}" if first is not None else f"array index {int(bad[0])}"
+    more = f" and {len(bad) - 1} more trials" if len(bad) > 1 else ""
+    object_id = None if first is None else first["object_id"]
+    report.add(check, layout.TRIALS_ZARR, f"{message} in {where}{more}", object_id)
+
+
+def _check_joint_ranges(
+    rows: list[dict[str, Any]],
+    arrays: dict[str, Any],
+    hand: HandSpec,
+    manifest: TactileManifest,
+    report: CheckReport,
+) -> None:
+    """Every recorded joint angle inside the shipped hand's range, with the grasp releases'
+    tolerance for a soft-constrained simulation, and J3 = J2 where the hand couples them."""
+    names = list(hand.joint_names)
+    if names != manifest.sensors.joint_names:
+        message = f"sensors.joint_names != the shipped hand's joints {names[:3]}…"
+        report.add("joint-limits", layout.MANIFEST, message)
+        return
+    joints = np.asarray(arrays["joints"][:], dtype=np.float64)  # trial x time x joint
+    trials = _trial_rows(rows, joints.shape[0])
+    lower, upper = np.asarray(hand.joint_lower_rad), np.asarray(hand.joint_upper_rad)
+    # NaN compares False: finite-values names it
+    outside = (joints < lower - JOINT_LIMIT_TOLERANCE_RAD) | (
+        joints > upper + JOINT_LIMIT_TOLERANCE_RAD
+    )
+    for joint in np.flatnonzero(outside.any(axis=(0, 1))):
+        bad = np.flatnonzero(outside[:, :, joint].any(axis=1))
+        values = joints[bad[0], outside[bad[0], :, joint], joint]
+        message = (
+            f"joints: {names[joint]} at {values[0]:.4g} rad, outside "
+            f"[{lower[joint]:.4g}, {upper[joint]:.4g}] (tolerance {JOINT_LIMIT_TOLERANCE_RAD})"
+        )
+        _report_trials(report, "joint-limits", bad, trials, message)
+    index = {name: i for i, name in enumerate(names)}
+    for coupling in hand.couplings:
+        follower, leader = (
+            joints[..., index[coupling.follower]],
+            joints[..., index[coupling.leader]],
+        )
+        wrong = np.abs(follower - coupling.ratio * leader) > COUPLING_TOLERANCE_RAD
+        bad = np.flatnonzero(wrong.any(axis=1))
+        if bad.size:
+            message = (
+                f"joints: {coupling.follower} != {coupling.ratio:g} × {coupling.leader} "
+                f"(tolerance {COUPLING_TOLERANCE_RAD} rad)"
+            )
+            _report_trials(report, "joint-limits", bad, trials, message)
+
+
+# Stored as float32 means of clamped float64 forces: a relative rounding of ~6e-8.
+_FORCE_RELATIVE_TOLERANCE = 1e-6
+
+
+def _check_actuator_forces(
+    root: Path,
+    rows: list[dict[str, Any]],
+    arrays: dict[str, Any],
+    hand: HandSpec,
+    manifest: TactileManifest,
+    report: CheckReport,
+) -> None:
+    """The trial clamps every drive to ``force_fraction(force level)`` of the hand's force
+    limit (MuJoCo ``forcerange``), so no recorded force may exceed it."""
+    names = list(hand.actuator_names)
+    if names != manifest.sensors.actuator_names:
+        message = f"sensors.actuator_names != the shipped hand's actuators {names[:3]}…"
+        report.add("actuator-forces", layout.MANIFEST, message)
+        return
+    payload = json.loads((root / manifest.protocol.file).read_text())
+    protocol = protocol_from_overrides(payload["protocol"])
+    forces = np.abs(np.asarray(arrays["actuator_force"][:], dtype=np.float64))
+    trials = _trial_rows(rows, forces.shape[0])
+    fractions = np.array(
+        [np.inf if row is None else protocol.force_fraction(row["force_level"]) for row in trials]
+    )
+    limits = fractions[:, None] * np.asarray(hand.actuator_force_limits_nm)[None, :]
+    over = forces > limits[:, None, :] * (1 + _FORCE_RELATIVE_TOLERANCE)
+    for actuator in np.flatnonzero(over.any(axis=(0, 1))):
+        bad = np.flatnonzero(over[:, :, actuator].any(axis=1))
+        first = trials[int(bad[0])]
+        peak = float(forces[bad[0], :, actuator].max())
+        message = (
+            f"actuator_force: {names[actuator]} reaches {peak:.4g} N·m, beyond its limit "
+            f"{limits[bad[0], actuator]:.4g} N·m at {first['force_level'] if first else '?'} "
+            f"mA (the hand's {hand.actuator_force_limits_nm[actuator]:.4g} N·m at "
+            f"{protocol.rated_current_ma:g} mA)"
+        )
+        _report_trials(report, "actuator-forces", bad, trials, message)
+
+
 def _check_assets(root: Path, manifest: TactileManifest, report: CheckReport) -> None:
     import mujoco
 
@@ -445,7 +576,16 @@ def _check_content(root: Path, data: dict[str, Any], report: CheckReport) -> Non
             report.add("table-schema", layout.TRIALS_TABLE, problem)
         rows = None if problems else table.to_pylist()
     if rows is None:
-        for check in ("conditions", "counts", "split", "arrays", "finite-values", "labels"):
+        for check in (
+            "conditions",
+            "counts",
+            "split",
+            "arrays",
+            "finite-values",
+            "labels",
+            "joint-limits",
+            "actuator-forces",
+        ):
             report.skip(check, "trials.parquet is missing or breaks its schema")
     else:
         for check, function in (
@@ -459,7 +599,7 @@ def _check_content(root: Path, data: dict[str, Any], report: CheckReport) -> Non
         with report.guard("arrays", layout.TRIALS_ZARR):
             arrays = _check_arrays(root, rows, manifest, report)
         if arrays is None:
-            for check in ("finite-values", "labels"):
+            for check in ("finite-values", "labels", "joint-limits", "actuator-forces"):
                 report.skip(check, "trials.zarr is missing or malformed")
         else:
             with report.guard("labels", layout.TRIALS_ZARR):
@@ -467,6 +607,15 @@ def _check_content(root: Path, data: dict[str, Any], report: CheckReport) -> Non
                 bounds = _phase_bounds_s(manifest)
                 for row in rows:
                     _check_trial(row, arrays, protocol, bounds, report)
+            hand = _release_hand(root, manifest)
+            if hand is None:
+                for check in ("joint-limits", "actuator-forces"):
+                    report.skip(check, "the hand folder does not load (see assets)")
+            else:
+                with report.guard("joint-limits", layout.TRIALS_ZARR):
+                    _check_joint_ranges(rows, arrays, hand, manifest, report)
+                with report.guard("actuator-forces", layout.TRIALS_ZARR):
+                    _check_actuator_forces(root, rows, arrays, hand, manifest, report)
     with report.guard("assets", layout.MESHES_DIR):
         _check_assets(root, manifest, report)
     with report.guard("data-card", layout.DATA_CARD):

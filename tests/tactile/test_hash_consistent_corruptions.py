@@ -7,6 +7,7 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -123,6 +124,46 @@ def _zero_the_end_of_a_success(root: Path) -> None:
     _rehash_tactile(root)
 
 
+def _edit_sequence(
+    name: str, edit: Callable[[np.ndarray, list[str]], None], level_ma: int = 50
+) -> Callable[[Path], None]:
+    """``edit(values, joint_names)`` one trial's ``name`` sequence (time x channel), the
+    first trial at ``level_ma``, then rehash."""
+
+    def corrupt(root: Path) -> None:
+        from graspdata.tactile import layout
+
+        rows = pq.read_table(root / layout.TRIALS_TABLE).to_pylist()
+        row = next(r for r in rows if r["force_level"] == level_ma)
+        names = json.loads((root / layout.MANIFEST).read_text())["sensors"]["joint_names"]
+        array = zarr.open_group(root / layout.TRIALS_ZARR, mode="r+")[name]
+        values = np.asarray(array[row["row"]])
+        edit(values, names)
+        array[row["row"]] = values
+        _rehash_tactile(root)
+
+    return corrupt
+
+
+def _bend_beyond_the_range(values: np.ndarray, names: list[str]) -> None:
+    values[10, names.index("index_j2")] = 2.5  # the range ends at 1.135
+
+
+def _uncouple(values: np.ndarray, names: list[str]) -> None:
+    values[10, names.index("middle_j3")] = values[10, names.index("middle_j2")] + 0.1
+
+
+def _beyond_the_force_limit(values: np.ndarray, names: list[str]) -> None:
+    values[20, 0] = 2 * np.abs(values).max() + 1.0  # beyond any level's share of the limit
+
+
+def _set_taxel(value: float) -> Callable[[np.ndarray, list[str]], None]:
+    def edit(values: np.ndarray, names: list[str]) -> None:
+        values[30, 5] = value
+
+    return edit
+
+
 def _truncate_a_mesh(root: Path) -> None:
     mesh = sorted((root / "meshes").glob("*/mesh.obj"))[0]
     mesh.write_bytes(mesh.read_bytes()[:200])
@@ -219,6 +260,36 @@ TACTILE_CASES = [
     ("a slip onset deleted", _trials_table(_drop_an_onset), "labels", "slip"),
     ("a wrong failure reason", _trials_table(_other_reason), "labels", "failure_reason not_lifted"),
     ("a truncated recording", _zero_the_end_of_a_success, "labels", "final_rise_m"),
+    (
+        "a joint angle beyond the hand's range",
+        _edit_sequence("joints", _bend_beyond_the_range),
+        "joint-limits",
+        "joints: index_j2 at 2.5 rad, outside [",
+    ),
+    (
+        "a coupled joint apart from its leader",
+        _edit_sequence("joints", _uncouple),
+        "joint-limits",
+        "joints: middle_j3 != 1 × middle_j2 (tolerance 0.01 rad) in trial ",
+    ),
+    (
+        "an actuator force beyond its force level's limit",
+        _edit_sequence("actuator_force", _beyond_the_force_limit),
+        "actuator-forces",
+        "beyond its limit",
+    ),
+    (
+        "a negative taxel force",
+        _edit_sequence("tactile", _set_taxel(-0.5)),
+        "finite-values",
+        "has negative forces",
+    ),
+    (
+        "a NaN taxel",
+        _edit_sequence("tactile", _set_taxel(float("nan"))),
+        "finite-values",
+        "tactile of ",
+    ),
     ("a truncated visual mesh", _truncate_a_mesh, "assets", "mesh.obj"),
     ("hand.json without its fingers", _hand_without_fingers, "assets", "fingers: Field required"),
     (
