@@ -19,7 +19,9 @@ from typing import Any
 
 import pyarrow.parquet as pq
 
+from graspdata.checks import card_figures
 from graspdata.checks.assets import check_data_card
+from graspdata.checks.card_figures import Stated
 from graspdata.checks.report import CheckReport
 from graspdata.cornell.benchmark_manifest import parse_benchmark_manifest
 from graspdata.cornell.benchmarks import (
@@ -60,6 +62,7 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
         "manifest states and the same in every benchmark",
     ),
     ("data-card", "data_card.md has front matter and the datasheet sections"),
+    card_figures.CHECK,
 )
 _TABLE_CHECKS = ("task-tables", "task-counts", "task-splits", "image-unique")
 _RELEASE_CHECKS = ("task-membership", "source-images")
@@ -180,6 +183,51 @@ def _check_unique(
             )
 
 
+def _card_statements(m: dict[str, Any], infos: dict[str, dict[str, Any]]) -> list[Stated]:
+    """What a Cornell card (``graspdata.cornell.card``) states of the release manifest and of
+    the benchmark manifests ``infos`` (those that could be read)."""
+    source = m["source"]
+    statements = [
+        *card_figures.identity_statements(m, source["images"], "cornell"),
+        Stated(
+            "benchmarks table",
+            r"^\| (\S+) \| (\d+) \| (\d+) \| (\d+) \| (\d+) \|$",
+            [
+                (name, len(b["task_order"]), b["images"], b["train"], b["val"])
+                for name, b in m["benchmarks"].items()
+            ],
+            section="## Composition",
+            every="| benchmark | tasks | images | train | val |",
+        ),
+        Stated(
+            "source images",
+            r"\((\d+) images, seed (\d+), synthesis key `([0-9a-f]+)`\)",
+            (source["images"], source["seed"], source["synthesis_key"][:12]),
+        ),
+    ]
+    for name, info in infos.items():
+        excluded = info["counts"]["excluded"]
+        statements += [
+            Stated(
+                "tasks table",
+                r"^\| (\d+) \| ([^|]+?) \| (\d+) \| (\d+) \| (\d+) \|$",
+                [
+                    (t["index"], t["name"], t["n_images"], t["n_train"], t["n_val"])
+                    for t in info["tasks"]
+                ],
+                section=f"### {name}",
+                every="| task | name | images | train | val |",
+            ),
+            Stated(
+                "images left out",
+                r"^Left out: (.*)\.$",
+                (", ".join(f"{r} ({n})" for r, n in excluded.items()) or "nothing",),
+                section=f"### {name}",
+            ),
+        ]
+    return statements
+
+
 def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> None:
     manifest, _ = parse_cornell_manifest({**payload, "files": {}})
     if manifest is None:
@@ -221,6 +269,9 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
         check_source_images(tables, manifest, report)
     with report.guard("data-card", DATA_CARD):
         check_data_card(root, report)
+    with report.guard(card_figures.CHECK[0], DATA_CARD):
+        infos = {name: info for name, (info, _) in tables.items()}
+        card_figures.check_card_figures(root, DATA_CARD, _card_statements(payload, infos), report)
 
 
 RELEASE_KIND = ReleaseKind(

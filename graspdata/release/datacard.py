@@ -52,7 +52,8 @@ class CardFacts:
     trial_params: Mapping[str, Any]
 
 
-def _size_category(n: int) -> str:
+def size_category(n: int) -> str:
+    """The Hugging Face size category of a dataset of ``n`` records."""
     bounds = [(1_000, "n<1K"), (10_000, "1K<n<10K"), (100_000, "10K<n<100K")]
     bounds += [(1_000_000, "100K<n<1M"), (10_000_000, "1M<n<10M"), (100_000_000, "10M<n<100M")]
     return next((label for bound, label in bounds if n < bound), "n>100M")
@@ -70,7 +71,7 @@ def yaml_front_matter(
     q = json.dumps
     lines = ["---", f"pretty_name: {q(pretty_name)}", f"license: {q(license_id)}"]
     lines += ["task_categories:", "- robotics", "tags:", *[f"- {t}" for t in tags]]
-    lines += ["size_categories:", f"- {_size_category(n_records)}", "configs:"]
+    lines += ["size_categories:", f"- {size_category(n_records)}", "configs:"]
     for index, (name, files) in enumerate(configs):
         lines += [f"- config_name: {name}", *(["  default: true"] if index == 0 else [])]
         lines.append(f"  data_files: {q(files)}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -194,6 +195,19 @@ def _more_source_images(manifest: dict) -> None:
     manifest["source"]["images"] += 1
 
 
+def _card_task_row(root: Path) -> None:
+    """The data card's first Width-5 task given one training image more, then rehashed."""
+    path = root / "data_card.md"
+    text = path.read_text()
+    heading = text.index(f"### {BENCHMARK}\n")
+    row = re.compile(r"^\| 0 \| (\S+) \| (\d+) \| (\d+) \| (\d+) \|$", re.M).search(text, heading)
+    assert row is not None
+    images, train, val = (int(v) for v in row.groups()[1:])
+    edited = f"| 0 | {row[1]} | {images + 1} | {train + 1} | {val} |"
+    path.write_text(text[: row.start()] + edited + text[row.end() :])
+    save_manifest(root, load_manifest(root))
+
+
 BENCHMARK_FILE = f"benchmarks/{BENCHMARK}/manifest.json"
 TABLE_FILE = f"benchmarks/{BENCHMARK}/tasks.parquet"
 T, B, M = TABLE_FILE, BENCHMARK_FILE, "manifest.json"
@@ -243,6 +257,13 @@ CORRUPTIONS = {
         "source-images",
         "the release manifest's source.images = 11",
         B,
+    ),
+    "data card of another task size": (
+        _card_task_row,
+        "card-figures",
+        f"tasks table (section '### {BENCHMARK}'): rows (0, width-00, 3, 2, 1) the manifest does "
+        "not give; lacks the manifest's (0, width-00, 2, 1, 1)",
+        "data_card.md",
     ),
     "folder of no benchmark": (
         _stray_folder,

@@ -240,7 +240,12 @@ def test_a_hand_whose_mjcf_sits_in_a_subfolder_checks(release_copy):
     metadata["mjcf"] = f"mjcf/{mjcf.name}"
     (hand_dir / "hand.json").write_text(json.dumps(metadata))
     manifest["hand"]["mjcf"] = f"{manifest['layout']['hand']}/mjcf/{mjcf.name}"
+    old_sha256 = manifest["hand"]["model_sha256"]
     manifest["hand"]["model_sha256"] = load_hand_spec(hand_dir).model_sha256
+    card = release_copy / "data_card.md"  # the card names the model's hash too
+    card.write_text(
+        card.read_text().replace(old_sha256[:16], manifest["hand"]["model_sha256"][:16])
+    )
     save_manifest(release_copy, manifest)
     report = check_release(release_copy)
     assert report.ok, "\n".join(report.lines())

@@ -172,6 +172,24 @@ def _edit_object(column: str, value: object, object_id: str = OBJECT) -> Callabl
     return corrupt
 
 
+def _edit_card(pattern: str, replace: Callable[[re.Match], str]) -> Callable[[Path], None]:
+    """data_card.md with the first match of ``pattern`` (per line) replaced, then rehash: a
+    card edited by hand, or one left from another build."""
+
+    def corrupt(root: Path) -> None:
+        path = root / "data_card.md"
+        text, number = re.subn(pattern, replace, path.read_text(), count=1, flags=re.M)
+        assert number == 1, pattern
+        path.write_text(text)
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _one_more(match: re.Match) -> str:
+    return f"{match[1]}{int(match[2]) + 1}{match[3]}"
+
+
 def _edit_manifest(edit: Callable[[dict], None]) -> Callable[[Path], None]:
     def corrupt(root: Path) -> None:
         manifest = load_manifest(root)
@@ -724,6 +742,27 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         _drop_a_setting,
         "hand",
         "trial_params.json: 'integrator' is a required property",
+        False,
+    ),
+    (
+        "a data card with one more grasp than the release",
+        _edit_card(r"^()(\d+)( grasps of the )", _one_more),
+        "card-figures",
+        "data_card.md: summary: grasps, hand, objects kept and simulated: the card states (",
+        False,
+    ),
+    (
+        "a data card of another train split",
+        _edit_card(r"^(\| train \| )(\d+)( \|)", _one_more),
+        "card-figures",
+        "data_card.md: grasps per split table: rows (train, ",
+        False,
+    ),
+    (
+        "a data card of an earlier format",
+        _edit_card(r"^(- Release layout format )(\S+)(\.)$", lambda m: f"{m[1]}3.1.0{m[3]}"),
+        "card-figures",
+        "data_card.md: format version: the card states 3.1.0, the manifest 3.2.0",
         False,
     ),
     (

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -164,6 +165,15 @@ def _set_taxel(value: float) -> Callable[[np.ndarray, list[str]], None]:
     return edit
 
 
+def _card_with_another_trial_count(root: Path) -> None:
+    """data_card.md stating one trial more than the release holds (summary line), rehashed."""
+    path = root / "data_card.md"
+    text = path.read_text()
+    number = re.search(r"^(\d+) visual-tactile grasp trials", text, re.M)[1]
+    path.write_text(text.replace(f"{number} visual-tactile", f"{int(number) + 1} visual-tactile"))
+    _rehash_tactile(root)
+
+
 def _truncate_a_mesh(root: Path) -> None:
     mesh = sorted((root / "meshes").glob("*/mesh.obj"))[0]
     mesh.write_bytes(mesh.read_bytes()[:200])
@@ -289,6 +299,12 @@ TACTILE_CASES = [
         _edit_sequence("tactile", _set_taxel(float("nan"))),
         "finite-values",
         "tactile of ",
+    ),
+    (
+        "a data card with one trial more",
+        _card_with_another_trial_count,
+        "card-figures",
+        "data_card.md: summary: the card states (109, dlr_hit_2, 2, ",
     ),
     ("a truncated visual mesh", _truncate_a_mesh, "assets", "mesh.obj"),
     ("hand.json without its fingers", _hand_without_fingers, "assets", "fingers: Field required"),
