@@ -5,7 +5,9 @@ every listed file with its size and sha256, and nothing unlisted. Here: each ben
 folder is complete and agrees with the release manifest; each task table has its schema
 and the benchmark's tasks; counts agree at every level; every task's validation images
 are exactly the ones the documented split rule draws; no image is in two tasks or both
-in a task and left out; and the data card.
+in a task and left out; every task holds the images its partition rule gives it and
+every benchmark partitions the source's images (:mod:`graspdata.cornell.membership`); and
+the data card.
 """
 
 from __future__ import annotations
@@ -17,7 +19,9 @@ from typing import Any
 
 import pyarrow.parquet as pq
 
+from graspdata.checks import card_figures
 from graspdata.checks.assets import check_data_card
+from graspdata.checks.card_figures import Stated
 from graspdata.checks.report import CheckReport
 from graspdata.cornell.benchmark_manifest import parse_benchmark_manifest
 from graspdata.cornell.benchmarks import (
@@ -28,6 +32,7 @@ from graspdata.cornell.benchmarks import (
     split_ids,
     split_seed,
 )
+from graspdata.cornell.membership import check_membership, check_source_images
 from graspdata.cornell.release import (
     BENCHMARKS_DIR,
     DATA_CARD,
@@ -46,9 +51,21 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("task-counts", "task, benchmark and release counts agree with the task tables"),
     ("task-splits", "every task's validation images are the ones the split rule draws"),
     ("image-unique", "no image is in two tasks, or in a task and left out"),
+    (
+        "task-membership",
+        "every task holds the images its benchmark's partition rule gives it, by the labels "
+        "of the task tables (Shape by the shape map, Object by object, Width by the binning)",
+    ),
+    (
+        "source-images",
+        "every benchmark's tasks and left-out images are the source's images, as many as the "
+        "manifest states and the same in every benchmark",
+    ),
     ("data-card", "data_card.md has front matter and the datasheet sections"),
+    card_figures.CHECK,
 )
 _TABLE_CHECKS = ("task-tables", "task-counts", "task-splits", "image-unique")
+_RELEASE_CHECKS = ("task-membership", "source-images")
 
 
 def _read_benchmark(
@@ -166,6 +183,51 @@ def _check_unique(
             )
 
 
+def _card_statements(m: dict[str, Any], infos: dict[str, dict[str, Any]]) -> list[Stated]:
+    """What a Cornell card (``graspdata.cornell.card``) states of the release manifest and of
+    the benchmark manifests ``infos`` (those that could be read)."""
+    source = m["source"]
+    statements = [
+        *card_figures.identity_statements(m, source["images"], "cornell"),
+        Stated(
+            "benchmarks table",
+            r"^\| (\S+) \| (\d+) \| (\d+) \| (\d+) \| (\d+) \|$",
+            [
+                (name, len(b["task_order"]), b["images"], b["train"], b["val"])
+                for name, b in m["benchmarks"].items()
+            ],
+            section="## Composition",
+            every="| benchmark | tasks | images | train | val |",
+        ),
+        Stated(
+            "source images",
+            r"\((\d+) images, seed (\d+), synthesis key `([0-9a-f]+)`\)",
+            (source["images"], source["seed"], source["synthesis_key"][:12]),
+        ),
+    ]
+    for name, info in infos.items():
+        excluded = info["counts"]["excluded"]
+        statements += [
+            Stated(
+                "tasks table",
+                r"^\| (\d+) \| ([^|]+?) \| (\d+) \| (\d+) \| (\d+) \|$",
+                [
+                    (t["index"], t["name"], t["n_images"], t["n_train"], t["n_val"])
+                    for t in info["tasks"]
+                ],
+                section=f"### {name}",
+                every="| task | name | images | train | val |",
+            ),
+            Stated(
+                "images left out",
+                r"^Left out: (.*)\.$",
+                (", ".join(f"{r} ({n})" for r, n in excluded.items()) or "nothing",),
+                section=f"### {name}",
+            ),
+        ]
+    return statements
+
+
 def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> None:
     manifest, _ = parse_cornell_manifest({**payload, "files": {}})
     if manifest is None:
@@ -179,6 +241,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
         for folder in sorted((root / BENCHMARKS_DIR).iterdir()):
             if folder.name not in manifest.benchmarks:
                 report.add("benchmark-files", f"{BENCHMARKS_DIR}/{folder.name}", "not a benchmark")
+    tables: dict[str, tuple[dict[str, Any], list[dict[str, Any]]]] = {}
     for name in manifest.benchmarks:
         folder, read = benchmark_path(name), None
         with report.guard("benchmark-files", folder):
@@ -188,6 +251,7 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
                 report.skip(check, f"{folder} is incomplete or unreadable")
             continue
         info, rows = read
+        tables[name] = read
         with report.guard("task-tables", folder):
             _check_table(folder, info, rows, report)
         with report.guard("task-counts", folder):
@@ -196,8 +260,18 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
             _check_splits(folder, name, info, rows, report)
         with report.guard("image-unique", folder):
             _check_unique(folder, info, rows, report)
+    if not tables:
+        for check in _RELEASE_CHECKS:
+            report.skip(check, "no benchmark folder is complete and readable")
+    with report.guard("task-membership", BENCHMARKS_DIR):
+        check_membership(tables, report)
+    with report.guard("source-images", BENCHMARKS_DIR):
+        check_source_images(tables, manifest, report)
     with report.guard("data-card", DATA_CARD):
         check_data_card(root, report)
+    with report.guard(card_figures.CHECK[0], DATA_CARD):
+        infos = {name: info for name, (info, _) in tables.items()}
+        card_figures.check_card_figures(root, DATA_CARD, _card_statements(payload, infos), report)
 
 
 RELEASE_KIND = ReleaseKind(
