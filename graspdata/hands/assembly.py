@@ -10,6 +10,7 @@ numerical settings on top.
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 from graspdata.hands.spec import HandSpec
 
@@ -35,3 +36,17 @@ def hand_object_spec(hand: HandSpec, object_spec: mujoco.MjSpec) -> mujoco.MjSpe
     spec = hand.load_mjspec()
     spec.attach(object_spec.copy(), frame=spec.worldbody.add_frame(), prefix=OBJECT_PREFIX)
     return spec
+
+
+def subtree_geoms(model: mujoco.MjModel, root_body_id: int) -> np.ndarray:
+    """Boolean mask over geoms: the geoms of ``root_body_id`` and its descendants."""
+    inside = np.zeros(model.nbody, dtype=bool)
+    inside[root_body_id] = True
+    for body_id in range(root_body_id + 1, model.nbody):  # parents precede children
+        inside[body_id] = inside[int(model.body_parentid[body_id])]
+    return inside[model.geom_bodyid]
+
+
+def colliding_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Boolean mask over geoms: those that collide (a contype or conaffinity bit set)."""
+    return (model.geom_contype != 0) | (model.geom_conaffinity != 0)

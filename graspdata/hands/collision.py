@@ -11,22 +11,18 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from graspdata.hands.assembly import OBJECT_BODY, OBJECT_PREFIX, hand_object_spec
+from graspdata.hands.assembly import (
+    OBJECT_BODY,
+    OBJECT_PREFIX,
+    colliding_geoms,
+    hand_object_spec,
+    subtree_geoms,
+)
 from graspdata.hands.spec import HandSpec
 from graspdata.trial_params import PREGRASP_TOLERANCE_M
 
 # Deepest hand-object overlap a pre-grasp may have (m): one value for the sampler's
 # rejection and the trial's check, so nothing the sampler accepts is rejected later.
-
-
-def _subtree_geoms(model: mujoco.MjModel, root_body_id: int) -> np.ndarray:
-    """Boolean mask over geoms: collision geoms in the subtree of ``root_body_id``."""
-    inside = np.zeros(model.nbody, dtype=bool)
-    inside[root_body_id] = True
-    for body_id in range(root_body_id + 1, model.nbody):  # parents precede children
-        inside[body_id] = inside[int(model.body_parentid[body_id])]
-    colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-    return inside[model.geom_bodyid] & colliding
 
 
 class PregraspCollisionChecker:
@@ -45,9 +41,11 @@ class PregraspCollisionChecker:
         root_joint = self.model.joint(hand.root_joint)
         self._root_qpos = int(root_joint.qposadr[0])
         self._joint_qpos = np.array([self.model.joint(n).qposadr[0] for n in hand.joint_names])
-        self._hand_geoms = _subtree_geoms(self.model, self.model.body(hand.root_body).id)
+        colliding = colliding_geoms(self.model)
+        hand_body = self.model.body(hand.root_body).id
+        self._hand_geoms = subtree_geoms(self.model, hand_body) & colliding
         object_body = self.model.body(OBJECT_PREFIX + OBJECT_BODY).id
-        self._object_geoms = _subtree_geoms(self.model, object_body)
+        self._object_geoms = subtree_geoms(self.model, object_body) & colliding
 
     def penetration_m(
         self,

@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 from PIL import Image
 
-from graspdata.hands.assembly import OBJECT_BODY, OBJECT_PREFIX, hand_object_spec
+from graspdata.hands.assembly import OBJECT_BODY, OBJECT_PREFIX, hand_object_spec, subtree_geoms
 from graspdata.hands.spec import HandSpec
 from graspdata.objects.mjcf import load_object_spec
 from graspdata.rendering import offscreen_renderer
@@ -172,18 +172,9 @@ def _camera_name(index: int) -> str:
     return f"graspdata_view_{index}"
 
 
-def _subtree_mask(model: mujoco.MjModel, root_body_id: int) -> np.ndarray:
-    """Boolean mask over bodies: ``root_body_id`` and its descendants."""
-    inside = np.zeros(model.nbody, dtype=bool)
-    inside[root_body_id] = True
-    for body_id in range(root_body_id + 1, model.nbody):  # parents precede children
-        inside[body_id] = inside[int(model.body_parentid[body_id])]
-    return inside
-
-
 def _object_geom_mask(model: mujoco.MjModel) -> np.ndarray:
     object_body = model.body(OBJECT_PREFIX + OBJECT_BODY).id
-    return _subtree_mask(model, object_body)[model.geom_bodyid]
+    return subtree_geoms(model, object_body)
 
 
 def _colour_object(model: mujoco.MjModel) -> None:
@@ -196,7 +187,7 @@ def _shown_geoms(model: mujoco.MjModel, hand: HandSpec) -> tuple[np.ndarray, np.
     """Ids of the hand's and the object's geoms in the shown groups."""
     shown = np.isin(model.geom_group, SHOWN_GEOM_GROUPS)
     hand_body = model.body(hand.root_body).id
-    is_hand = _subtree_mask(model, hand_body)[model.geom_bodyid]
+    is_hand = subtree_geoms(model, hand_body)
     return np.flatnonzero(shown & is_hand), np.flatnonzero(shown & _object_geom_mask(model))
 
 

@@ -21,7 +21,9 @@ from graspdata.hands.assembly import (
     OBJECT_BODY,
     OBJECT_PREFIX,
     check_object_spec,
+    colliding_geoms,
     hand_object_spec,
+    subtree_geoms,
 )
 from graspdata.hands.spec import PALM_NAME, HandSpec
 from graspdata.trial_params import CONES, INTEGRATORS, SOLVERS, SimParams
@@ -155,7 +157,7 @@ def _index_scene(hand: HandSpec, params: SimParams, model: mujoco.MjModel) -> Sc
         object_qpos_adr=int(model.jnt_qposadr[object_joint_id]),
         object_dof_adr=int(model.jnt_dofadr[object_joint_id]),
         object_mass_kg=float(model.body_subtreemass[object_body.id]),
-        geom_is_object=_geom_in_subtree(model, object_body.id) & _geom_collides(model),
+        geom_is_object=subtree_geoms(model, object_body.id) & colliding_geoms(model),
         geom_part=_geom_parts(model, hand, contact_parts),
         contact_parts=contact_parts,
         coupling_qpos_adr=np.array(
@@ -169,23 +171,11 @@ def _index_scene(hand: HandSpec, params: SimParams, model: mujoco.MjModel) -> Sc
     )
 
 
-def _geom_collides(model: mujoco.MjModel) -> np.ndarray:
-    return (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-
-
-def _geom_in_subtree(model: mujoco.MjModel, root_id: int) -> np.ndarray:
-    body_in_subtree = np.zeros(model.nbody, dtype=bool)
-    body_in_subtree[root_id] = True
-    for body_id in range(root_id + 1, model.nbody):  # MuJoCo orders parents first
-        body_in_subtree[body_id] = body_in_subtree[int(model.body_parentid[body_id])]
-    return body_in_subtree[model.geom_bodyid]
-
-
 def _geom_parts(
     model: mujoco.MjModel, hand: HandSpec, contact_parts: tuple[str, ...]
 ) -> np.ndarray:
     root_id = model.body(hand.root_body).id
-    is_hand = _geom_in_subtree(model, root_id) & _geom_collides(model)
+    is_hand = subtree_geoms(model, root_id) & colliding_geoms(model)
     parts = np.full(model.ngeom, -1, dtype=np.intp)
     for geom_id in np.flatnonzero(is_hand):
         body_name = model.body(int(model.geom_bodyid[geom_id])).name

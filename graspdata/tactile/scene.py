@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from graspdata.hands.assembly import OBJECT_BODY, hand_object_spec
+from graspdata.hands.assembly import OBJECT_BODY, colliding_geoms, hand_object_spec
 from graspdata.hands.spec import HandSpec
 from graspdata.rotations import frame_quat
 from graspdata.sim.scene import Scene, SimParams, compile_scene
@@ -128,9 +128,7 @@ def object_body(object_spec: mujoco.MjSpec) -> ObjectBody:
     mujoco.mju_quat2Mat(rotation, model.body_iquat[body_id])
     rotation = rotation.reshape(3, 3)
     inertia = rotation @ np.diag(model.body_inertia[body_id]) @ rotation.T
-    colliding = np.flatnonzero(
-        (model.geom_bodyid == body_id) & ((model.geom_contype != 0) | (model.geom_conaffinity != 0))
-    )
+    colliding = np.flatnonzero((model.geom_bodyid == body_id) & colliding_geoms(model))
     points = collision_points(model, data, colliding)
     return ObjectBody(
         mass_kg=float(model.body_mass[body_id]),
