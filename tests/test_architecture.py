@@ -19,7 +19,7 @@ import graspdata
 PACKAGE = Path(graspdata.__file__).parent
 SHARED = (
     "atomic config console hand_folders metrics progress rendering resources rotations schemas "
-    "stage "
+    "closing stage "
     "stages tasks transforms trial_params workdir executors"
 ).split()
 FLOORS = {

@@ -25,12 +25,12 @@ import colorsys
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
 
 import mujoco
 import numpy as np
 import trimesh
 
+from graspdata.closing import Closing
 from graspdata.cornell.camera import Camera
 from graspdata.objects.mjcf import OBJECT_BODY, VISUAL_MESH, load_object_spec
 from graspdata.rendering import offscreen_renderer
@@ -210,7 +210,7 @@ def _add_light(spec: mujoco.MjSpec, appearance: Appearance) -> None:
     )
 
 
-class TableScene:
+class TableScene(Closing):
     """A compiled table scene for one object with its renderer; reuse it for all poses."""
 
     def __init__(self, object_dir: Path, camera: Camera, appearance: Appearance) -> None:
@@ -222,17 +222,6 @@ class TableScene:
         self._qpos = self.model.jnt_qposadr[self._free_joint]
         self._bounding_radius_m = float(np.linalg.norm(self.mesh.vertices, axis=1).max())
         self.renderer = offscreen_renderer(self.model, camera.height_px, camera.width_px)
-
-    def __enter__(self) -> TableScene:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        error: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def close(self) -> None:
         """Release the renderer's GL context."""

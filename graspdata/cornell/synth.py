@@ -69,13 +69,13 @@ import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import numpy as np
 
 from graspdata import __version__
 from graspdata.atomic import sha256_json
+from graspdata.closing import Closing
 from graspdata.cornell.antipodal import (
     ContactPairs,
     GraspSampling,
@@ -265,7 +265,7 @@ def max_pose_attempts(quota: int) -> int:
     return POSE_ATTEMPTS_PER_IMAGE * quota + EXTRA_POSE_ATTEMPTS
 
 
-class ObjectSession:
+class ObjectSession(Closing):
     """One object on the table under one seeded appearance: its background and images."""
 
     def __init__(self, obj: SynthObject, seed: int, settings: SynthSettings) -> None:
@@ -276,15 +276,8 @@ class ObjectSession:
         self.scene = TableScene(obj.directory, settings.camera, self.appearance)
         self.poses_tried = 0
 
-    def __enter__(self) -> ObjectSession:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        error: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
+    def close(self) -> None:
+        """Release the scene's renderer."""
         self.scene.close()
 
     def background(self) -> np.ndarray:

@@ -20,9 +20,9 @@ import re
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from types import TracebackType
 from typing import Any, TypeVar
 
+from graspdata.closing import Closing
 from graspdata.executors import Executor, TaskResult
 
 T = TypeVar("T")
@@ -55,7 +55,7 @@ def read_events(path: Path) -> list[dict[str, Any]]:
     return events
 
 
-class RunLog:
+class RunLog(Closing):
     """An open run log; ``event`` appends one line and flushes it."""
 
     def __init__(self, path: Path) -> None:
@@ -90,17 +90,6 @@ class RunLog:
     def close(self) -> None:
         if not self._file.closed:
             self._file.close()
-
-    def __enter__(self) -> RunLog:
-        return self
-
-    def __exit__(
-        self,
-        kind: type[BaseException] | None,
-        error: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def _plain(value: Any) -> bool:

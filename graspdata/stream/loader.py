@@ -36,6 +36,7 @@ from typing import Any
 import torch
 from torch.utils.data import DataLoader
 
+from graspdata.closing import Closing
 from graspdata.stream.collate import batch_to_numpy, collate_grasps
 from graspdata.stream.stream import ExperienceStream
 from graspdata.stream.transfer import PackedBatches, TransferChannel
@@ -72,7 +73,7 @@ def default_batches_per_transfer(stream: ExperienceStream) -> int:
     return max(1, TRANSFER_BYTES // batch_bytes(stream))
 
 
-class StreamLoader(DataLoader):
+class StreamLoader(DataLoader, Closing):
     """``DataLoader(stream, ...)`` with ``state_dict``/``load_state_dict``."""
 
     def __init__(
@@ -201,12 +202,6 @@ class StreamLoader(DataLoader):
         if self._channel is not None and iterator is not None:
             self._channel.recycle()  # its workers are gone: its arena serves the next
         self._channel = None
-
-    def __enter__(self) -> StreamLoader:
-        return self
-
-    def __exit__(self, *exc_info: object) -> None:
-        self.close()
 
     def state_dict(self) -> dict[str, Any]:
         """Where the next iteration would resume.

@@ -15,6 +15,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from graspdata.closing import Closing
 from graspdata.rendering import explain_gl_errors
 from graspdata.tactile.scene import SHOWN_GEOM_GROUPS, TactileScene
 
@@ -23,7 +24,7 @@ _MAX_DEPTH_MM = np.iinfo(np.uint16).max
 _FAR_FRACTION = 0.999  # depths this close to the far plane are background
 
 
-class Cameras:
+class Cameras(Closing):
     """Renders every view of a ``TactileScene``; use as a context manager or ``close()``."""
 
     def __init__(self, scene: TactileScene) -> None:
@@ -99,9 +100,3 @@ class Cameras:
     def close(self) -> None:
         self._context.free()
         self._gl.free()
-
-    def __enter__(self) -> Cameras:
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        self.close()
