@@ -39,12 +39,13 @@ class SimulateJob:
     hand_sha256: str | None = None  # the driver's model: a worker with another is refused
 
 
-def trial_input(row: dict[str, Any]) -> TrialInput:
-    """The physics input of a candidate row (float32 values, exactly as stored)."""
+def trial_input(row: dict[str, Any], prefix: str = "pregrasp_") -> TrialInput:
+    """The physics input of a candidate row (float32 values, exactly as stored): the
+    ``<prefix>wrist_translation``, ``..._quaternion_wxyz`` and ``...joint_angles`` columns."""
     return TrialInput(
-        wrist_pos_m=tuple(row["pregrasp_wrist_translation"]),
-        wrist_quat_wxyz=tuple(row["pregrasp_wrist_quaternion_wxyz"]),
-        pregrasp_theta_rad=tuple(row["pregrasp_joint_angles"]),
+        wrist_pos_m=tuple(row[f"{prefix}wrist_translation"]),
+        wrist_quat_wxyz=tuple(row[f"{prefix}wrist_quaternion_wxyz"]),
+        pregrasp_theta_rad=tuple(row[f"{prefix}joint_angles"]),
         target_theta_rad=tuple(row["target_joint_angles"]),
         seed=int(row["seed"]),
     )
@@ -52,13 +53,7 @@ def trial_input(row: dict[str, Any]) -> TrialInput:
 
 def settled_grasp_input(row: dict[str, Any]) -> TrialInput:
     """A trial row's settled grasp (wrist pose, θ) with its closing target, for a hold test."""
-    return TrialInput(
-        wrist_pos_m=tuple(row["wrist_translation"]),
-        wrist_quat_wxyz=tuple(row["wrist_quaternion_wxyz"]),
-        pregrasp_theta_rad=tuple(row["joint_angles"]),
-        target_theta_rad=tuple(row["target_joint_angles"]),
-        seed=int(row["seed"]),
-    )
+    return trial_input(row, prefix="")
 
 
 def _float32_list(values: tuple[float, ...] | None) -> list[float] | None:
