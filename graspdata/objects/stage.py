@@ -86,7 +86,7 @@ def _enumerate_set(set_config: ObjectSetConfig, seed: int) -> list[ObjectSource]
     else:
         sources = folders.enumerate_mesh_dir(set_config.path)
     if set_config.mass_kg is not None:
-        sources = [_with_mass(s, set_config.mass_kg) for s in sources]
+        sources = [replace(s, mass_kg=set_config.mass_kg) for s in sources]
     if set_config.scale is not None:
         sources = [replace(s, scale=set_config.scale) for s in sources]
     if set_config.scales is not None:
@@ -98,10 +98,6 @@ def _enumerate_set(set_config: ObjectSetConfig, seed: int) -> list[ObjectSource]
     if set_config.count is not None and set_config.source not in ("ycb-like", "egad-like"):
         sources = sources[: set_config.count]
     return sources
-
-
-def _with_mass(source: ObjectSource, mass_kg: float) -> ObjectSource:
-    return replace(source, mass_kg=mass_kg)
 
 
 class ObjectSetError(StageInputError):
