@@ -42,7 +42,7 @@ from graspdata.cornell.rectangles import (
     rotation_matrix,
     stack_points,
 )
-from graspdata.stream.shared_epoch import SharedEpoch
+from graspdata.stream.shared_epoch import SharedEpoch, SharedEpochDataset
 
 DEFAULT_OUTPUT_SIZE = 300  # GG-CNN's crop; GR-ConvNet uses 224
 
@@ -143,7 +143,7 @@ def sample_geometry(
     return SampleGeometry(matrix, offset, (output_size, output_size))
 
 
-class CornellTaskDataset(Dataset):
+class CornellTaskDataset(SharedEpochDataset, Dataset):
     """The images of one task (one split) as a map-style dataset of sample dicts.
 
     Keys: ``rgb`` (3, S, S) float in [0, 1]; ``depth`` (1, S, S) metres;
@@ -197,16 +197,6 @@ class CornellTaskDataset(Dataset):
 
     def __len__(self) -> int:
         return len(self.image_ids) * self.samples_per_image
-
-    @property
-    def epoch(self) -> int:
-        """The epoch whose augmentation items draw (shared with persistent workers)."""
-        return self._epoch.get()
-
-    def set_epoch(self, epoch: int) -> None:
-        """Draw new augmentations for a new epoch (still reproducible), in persistent
-        DataLoader workers too."""
-        self._epoch.set(epoch)
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         if not 0 <= index < len(self):

@@ -25,3 +25,19 @@ class SharedEpoch:
         if epoch < 0:
             raise ValueError(f"epoch must be >= 0, got {epoch}")
         self._value[0] = epoch
+
+
+class SharedEpochDataset:
+    """A base for datasets whose augmentation draws from ``self._epoch``, a ``SharedEpoch``."""
+
+    _epoch: SharedEpoch
+
+    @property
+    def epoch(self) -> int:
+        """The epoch whose augmentation items draw (shared with persistent workers)."""
+        return self._epoch.get()
+
+    def set_epoch(self, epoch: int) -> None:
+        """Draw the augmentation of epoch ``epoch`` from now on, in persistent DataLoader
+        workers too."""
+        self._epoch.set(epoch)

@@ -29,7 +29,7 @@ from torch.utils.data import Dataset
 
 from graspdata.release.integrity import read_parquet
 from graspdata.release.paths import listed_file_problem, path_problem
-from graspdata.stream.shared_epoch import SharedEpoch
+from graspdata.stream.shared_epoch import SharedEpoch, SharedEpochDataset
 from graspdata.tactile import layout
 from graspdata.tactile.manifest_model import TactileManifest, parse_tactile_manifest
 
@@ -88,7 +88,7 @@ def read_trial(group: Any, name: str, row: int, where: Path) -> np.ndarray:
         ) from None
 
 
-class TactileTrialDataset(Dataset):
+class TactileTrialDataset(SharedEpochDataset, Dataset):
     """The trials of one split of a visual-tactile release (see the module docstring)."""
 
     def __init__(
@@ -120,16 +120,6 @@ class TactileTrialDataset(Dataset):
 
     def __len__(self) -> int:
         return len(self._rows)
-
-    @property
-    def epoch(self) -> int:
-        """The epoch whose augmentation items draw (shared with persistent workers)."""
-        return self._epoch.get()
-
-    def set_epoch(self, epoch: int) -> None:
-        """Draw the augmentation of epoch ``epoch`` from now on, in persistent DataLoader
-        workers too."""
-        self._epoch.set(epoch)
 
     @property
     def labels(self) -> np.ndarray:
