@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
-import numpy as np
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
@@ -25,7 +24,7 @@ from graspdata.hands import get_hand
 from graspdata.hands.spec import load_hand_spec
 from graspdata.release import layout
 from graspdata.release.reader import Release, open_release
-from graspdata.sim.object_trials import ObjectTrials
+from graspdata.sim.object_trials import ObjectTrials, float32_list, trial_outcome
 from graspdata.trial_params import read_sim_params
 from graspdata.workdir import objects_dir, trials_dir
 
@@ -101,14 +100,11 @@ def find_grasp(path: Path, grasp_id: str) -> GraspSource:
 
 
 def _outcome(record: dict[str, Any]) -> dict[str, Any]:
-    outcome: dict[str, Any] = {
+    return {
         "success": bool(record["success"]),
         "failure_reason": record["failure_reason"],
+        **{column: float32_list(record[column]) for column in SETTLED_COLUMNS},
     }
-    for column in SETTLED_COLUMNS:
-        value = record[column]
-        outcome[column] = None if value is None else np.asarray(value, np.float32).tolist()
-    return outcome
 
 
 def replay(source: GraspSource) -> ReplayReport:
@@ -132,16 +128,5 @@ def replay(source: GraspSource) -> ReplayReport:
             f"this package has {hand.version}"
         )
     trials = ObjectTrials(hand, source.object_dir, params)
-    result = trials.run(record)
-    replayed = {
-        "success": bool(result.success),
-        "failure_reason": None if result.failure_reason is None else str(result.failure_reason),
-        "wrist_translation": _float32(result.settled_wrist_pos_m),
-        "wrist_quaternion_wxyz": _float32(result.settled_wrist_quat_wxyz),
-        "joint_angles": _float32(result.settled_theta_rad),
-    }
+    replayed = trial_outcome(trials.run(record))
     return ReplayReport(record["grasp_id"], _outcome(record), replayed)
-
-
-def _float32(values: tuple[float, ...] | None) -> list[float] | None:
-    return None if values is None else np.asarray(values, np.float32).tolist()

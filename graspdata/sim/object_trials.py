@@ -56,8 +56,20 @@ def settled_grasp_input(row: dict[str, Any]) -> TrialInput:
     return trial_input(row, prefix="")
 
 
-def _float32_list(values: tuple[float, ...] | None) -> list[float] | None:
+def float32_list(values: tuple[float, ...] | None) -> list[float] | None:
+    """``values`` at the float32 precision the trial rows store (None stays None)."""
     return None if values is None else np.asarray(values, dtype=np.float32).tolist()
+
+
+def trial_outcome(result: TrialResult) -> dict[str, Any]:
+    """A trial's label and settled grasp, as its row stores them (what replay compares)."""
+    return {
+        "success": bool(result.success),
+        "failure_reason": None if result.failure_reason is None else str(result.failure_reason),
+        "wrist_translation": float32_list(result.settled_wrist_pos_m),
+        "wrist_quaternion_wxyz": float32_list(result.settled_wrist_quat_wxyz),
+        "joint_angles": float32_list(result.settled_theta_rad),
+    }
 
 
 def _phase_value(values: dict[str, float], phase: Phase) -> float | None:
@@ -77,11 +89,7 @@ def trial_row(
     contacts = result.contacts_per_part
     return {
         **{name: candidate[name] for name in _CANDIDATE_COLUMNS},
-        "wrist_translation": _float32_list(result.settled_wrist_pos_m),
-        "wrist_quaternion_wxyz": _float32_list(result.settled_wrist_quat_wxyz),
-        "joint_angles": _float32_list(result.settled_theta_rad),
-        "success": bool(result.success),
-        "failure_reason": None if result.failure_reason is None else str(result.failure_reason),
+        **trial_outcome(result),
         "penetration_depth_m": None if penetration is None else penetration[0],
         "penetration_volume_m3": None if penetration is None else penetration[1],
         **{
