@@ -368,7 +368,7 @@ class _Trial:
         data.mocap_pos[self.scene.mocap_id] = wrist_grasp_pos
         mujoco.mj_forward(self.model, data)
         self.object_start_pose = self._object_world_pose()
-        ramp = _cosine_ramp(params.steps(params.close_duration_s))
+        ramp = cosine_ramp(params.steps(params.close_duration_s))
         closing = self.pregrasp_ctrl + np.outer(ramp, self.target_ctrl - self.pregrasp_ctrl)
         if self._open_loop(closing) is _Check.UNSTABLE:
             return False
@@ -408,7 +408,7 @@ class _Trial:
             params.steps(params.shake_ramp_s),
             params.steps(params.shake_hold_s),
         )
-        ramp = _cosine_ramp(ramp_steps)
+        ramp = cosine_ramp(ramp_steps)
         envelope = np.concatenate([ramp, np.ones(hold_steps), 1.0 - ramp])
         time_s = params.timestep_s * np.arange(1, len(envelope) + 1)
         frequencies = np.asarray(params.shake_frequencies_hz)
@@ -639,7 +639,7 @@ def _valid_theta(scene: Scene, theta_rad: tuple[float, ...]) -> np.ndarray:
     return hand.enforce_coupling(hand.clip_to_limits(theta))
 
 
-def _cosine_ramp(n_steps: int) -> np.ndarray:
+def cosine_ramp(n_steps: int) -> np.ndarray:
     """0 → 1 over ``n_steps`` with zero slope at both ends (value after each step)."""
     return 0.5 - 0.5 * np.cos(np.pi * np.arange(1, n_steps + 1) / n_steps)
 

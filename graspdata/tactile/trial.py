@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from graspdata.rotations import motion_in_frame
-from graspdata.sim.trial import simulation_unstable
+from graspdata.sim.trial import cosine_ramp, simulation_unstable
 from graspdata.tactile.cameras import Cameras
 from graspdata.tactile.planning import (
     APPROACH_THUMB_FRACTIONS,
@@ -124,10 +124,6 @@ def steps_per_sample(protocol: TactileProtocol, timestep_s: float) -> int:
     return steps
 
 
-def _cosine_ramp(n_steps: int) -> np.ndarray:
-    return 0.5 - 0.5 * np.cos(np.pi * np.arange(1, n_steps + 1) / n_steps)
-
-
 def build_schedule(
     protocol: TactileProtocol,
     timestep_s: float,
@@ -139,7 +135,7 @@ def build_schedule(
     per_sample = steps_per_sample(protocol, timestep_s)
     counts = {name: per_sample * n for name, n in protocol.phase_samples().items()}
     grasp, start = plan.grasp_pos_m, plan.pregrasp_pos_m
-    approach = start + np.outer(_cosine_ramp(counts["approach"]), grasp - start)
+    approach = start + np.outer(cosine_ramp(counts["approach"]), grasp - start)
     lift_steps = counts["lift"]
     rise = protocol.lift_height_m * np.arange(1, lift_steps + 1) / lift_steps
     lift = grasp + np.outer(rise, [0.0, 0.0, 1.0])
@@ -151,7 +147,7 @@ def build_schedule(
             np.repeat(lift[-1][None], counts["hold"], axis=0),
         ]
     )
-    closing = pregrasp_ctrl + np.outer(_cosine_ramp(counts["close"]), target_ctrl - pregrasp_ctrl)
+    closing = pregrasp_ctrl + np.outer(cosine_ramp(counts["close"]), target_ctrl - pregrasp_ctrl)
     after = counts["wait"] + counts["lift"] + counts["hold"]
     ctrl = np.concatenate(
         [
