@@ -52,7 +52,12 @@ def build(
     ),
 ) -> None:
     """Build the benchmarks: OUT/<name>/tasks.parquet and manifest.json."""
-    from graspdata.cornell.benchmarks import BENCHMARK_NAMES, BenchmarkError, collect_images
+    from graspdata.cornell.benchmarks import (
+        BENCHMARK_NAMES,
+        BenchmarkError,
+        collect_images,
+        load_shape_map,
+    )
     from graspdata.cornell.reader import CornellFormatError, open_cornell
 
     names = _benchmark_names(benchmarks, BENCHMARK_NAMES)
@@ -61,7 +66,7 @@ def build(
     try:
         cornell = open_cornell(source, label_file=z_file)
         images = collect_images(cornell)
-        chosen_map = _shape_map(shape_map) if "shape" in names else None
+        chosen_map = load_shape_map(shape_map) if "shape" in names else None
     except (CornellFormatError, BenchmarkError) as error:
         raise fail(str(error), code=2) from None
     skipped = sum(cornell.rectangles(i).skipped_nan for i in cornell.image_ids)
@@ -111,12 +116,6 @@ def _benchmark_names(text: str, known: Sequence[str]) -> list[str]:
     if unknown or not names:
         raise fail(f"unknown benchmarks {unknown}; choose from {', '.join(known)}", code=2)
     return list(dict.fromkeys(names))
-
-
-def _shape_map(path: Path | None) -> ShapeMap:
-    from graspdata.cornell.benchmarks import load_shape_map
-
-    return load_shape_map(path)
 
 
 def _print_summary(result: SplitBenchmark, target: Path) -> None:
