@@ -99,12 +99,9 @@ def _build_one(
 
     try:
         result = build_benchmark(name, cornell, seed, shape_map, train_fraction, images)
-    except MissingLabelsError as error:
+    except (MissingLabelsError, BenchmarkError) as error:
         console.print(styled(f"{name}: not built", "yellow", f": {error}"), highlight=False)
-        return f"{name} needs z.txt"
-    except BenchmarkError as error:
-        console.print(styled(f"{name}: not built", "yellow", f": {error}"), highlight=False)
-        return str(error)
+        return f"{name} needs z.txt" if isinstance(error, MissingLabelsError) else str(error)
     target = write_benchmark(result, cornell, out_dir)
     _print_summary(result, target)
     return None
