@@ -39,12 +39,13 @@ class SimulateJob:
     hand_sha256: str | None = None  # the driver's model: a worker with another is refused
 
 
-def trial_input(row: dict[str, Any]) -> TrialInput:
-    """The physics input of a candidate row (float32 values, exactly as stored)."""
+def trial_input(row: dict[str, Any], prefix: str = "pregrasp_") -> TrialInput:
+    """The physics input of a candidate row (float32 values, exactly as stored): the
+    ``<prefix>wrist_translation``, ``..._quaternion_wxyz`` and ``...joint_angles`` columns."""
     return TrialInput(
-        wrist_pos_m=tuple(row["pregrasp_wrist_translation"]),
-        wrist_quat_wxyz=tuple(row["pregrasp_wrist_quaternion_wxyz"]),
-        pregrasp_theta_rad=tuple(row["pregrasp_joint_angles"]),
+        wrist_pos_m=tuple(row[f"{prefix}wrist_translation"]),
+        wrist_quat_wxyz=tuple(row[f"{prefix}wrist_quaternion_wxyz"]),
+        pregrasp_theta_rad=tuple(row[f"{prefix}joint_angles"]),
         target_theta_rad=tuple(row["target_joint_angles"]),
         seed=int(row["seed"]),
     )
@@ -52,17 +53,23 @@ def trial_input(row: dict[str, Any]) -> TrialInput:
 
 def settled_grasp_input(row: dict[str, Any]) -> TrialInput:
     """A trial row's settled grasp (wrist pose, θ) with its closing target, for a hold test."""
-    return TrialInput(
-        wrist_pos_m=tuple(row["wrist_translation"]),
-        wrist_quat_wxyz=tuple(row["wrist_quaternion_wxyz"]),
-        pregrasp_theta_rad=tuple(row["joint_angles"]),
-        target_theta_rad=tuple(row["target_joint_angles"]),
-        seed=int(row["seed"]),
-    )
+    return trial_input(row, prefix="")
 
 
-def _float32_list(values: tuple[float, ...] | None) -> list[float] | None:
+def float32_list(values: tuple[float, ...] | None) -> list[float] | None:
+    """``values`` at the float32 precision the trial rows store (None stays None)."""
     return None if values is None else np.asarray(values, dtype=np.float32).tolist()
+
+
+def trial_outcome(result: TrialResult) -> dict[str, Any]:
+    """A trial's label and settled grasp, as its row stores them (what replay compares)."""
+    return {
+        "success": bool(result.success),
+        "failure_reason": None if result.failure_reason is None else str(result.failure_reason),
+        "wrist_translation": float32_list(result.settled_wrist_pos_m),
+        "wrist_quaternion_wxyz": float32_list(result.settled_wrist_quat_wxyz),
+        "joint_angles": float32_list(result.settled_theta_rad),
+    }
 
 
 def _phase_value(values: dict[str, float], phase: Phase) -> float | None:
@@ -82,11 +89,7 @@ def trial_row(
     contacts = result.contacts_per_part
     return {
         **{name: candidate[name] for name in _CANDIDATE_COLUMNS},
-        "wrist_translation": _float32_list(result.settled_wrist_pos_m),
-        "wrist_quaternion_wxyz": _float32_list(result.settled_wrist_quat_wxyz),
-        "joint_angles": _float32_list(result.settled_theta_rad),
-        "success": bool(result.success),
-        "failure_reason": None if result.failure_reason is None else str(result.failure_reason),
+        **trial_outcome(result),
         "penetration_depth_m": None if penetration is None else penetration[0],
         "penetration_volume_m3": None if penetration is None else penetration[1],
         **{
