@@ -37,6 +37,7 @@ from graspdata.evaluation.pregrasp import (
 )
 from graspdata.evaluation.source import ObjectSource
 from graspdata.executors import Executor
+from graspdata.hand_folders import HandFolderError
 from graspdata.hands import HandSpec, get_hand_of_run
 from graspdata.hands.reach import hand_reach_m
 from graspdata.hands.spec import load_hand_spec
@@ -73,6 +74,9 @@ class ObjectEvaluationJob:
     requests: tuple[preds.GraspRequest, ...]
     shard: Path
     key: str
+    # the driver's hand model: a worker with another is refused. Not in ``key`` (which
+    # holds the same hash already) nor in any file, so adding it changed no cache key
+    hand_sha256: str | None = None
 
 
 @dataclass(frozen=True)
@@ -89,10 +93,25 @@ class ObjectEvaluation:
 
 
 @functools.cache
-def _hand(hand_dir: Path | None, hand_name: str) -> HandSpec:
+def _hand(hand_dir: Path | None, hand_name: str, model_sha256: str | None = None) -> HandSpec:
     """The task's hand: the release's own folder, or the registry's (a worker's own
-    ``GRASPDATA_HAND_PATH``, so a missing one is named as such)."""
-    return load_hand_spec(hand_dir) if hand_dir is not None else get_hand_of_run(hand_name, None)
+    ``GRASPDATA_HAND_PATH``, so a missing one is named as such), refused unless its model
+    is ``model_sha256``, the one the driver planned with (None: nothing to compare).
+
+    A Ray node resolves either from its own filesystem: another model under the hand's
+    name would simulate every grasp with another hand, under the driver's cache key.
+    """
+    if hand_dir is None:
+        return get_hand_of_run(hand_name, model_sha256)
+    hand = load_hand_spec(hand_dir)
+    if model_sha256 is not None and hand.model_sha256 != model_sha256:
+        raise HandFolderError(
+            f"hand {hand.name!r} in this worker ({hand_dir}) has model sha256 "
+            f"{hand.model_sha256[:12]}…, the run's has {model_sha256[:12]}…: the release's "
+            "hand folder differs on this node; give every node the same release at the same "
+            "path"
+        )
+    return hand
 
 
 def _candidate(request: preds.GraspRequest, trial: Any) -> dict[str, Any]:
@@ -129,7 +148,7 @@ def outcome_row(request: preds.GraspRequest, record: dict[str, Any]) -> dict[str
 def evaluate_object(job: ObjectEvaluationJob) -> ObjectEvaluation:
     """Simulate one method's grasps of one object and write its shard (the task)."""
     started = time.perf_counter()
-    hand = _hand(job.hand_dir, job.hand_name)
+    hand = _hand(job.hand_dir, job.hand_name, job.hand_sha256)
     trials = ObjectTrials(hand, job.object_dir, job.params)
     params_hash = job.params.params_hash()
     rows = []
@@ -302,6 +321,7 @@ def plan_evaluation(
                 tuple(requests),
                 _shard_path(out_dir, method, object_id),
                 key,
+                hand.model_sha256,
             )
         )
     merged = preds.concat([t.table for t in tables], "the predictions")

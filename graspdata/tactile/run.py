@@ -13,6 +13,7 @@ from pathlib import Path
 
 from graspdata.config import PipelineConfig, TactileStageConfig
 from graspdata.executors import Executor
+from graspdata.hand_folders import HandFolderError
 from graspdata.hands import get_hand, require_hand
 from graspdata.release.layout import unpublished_detail
 from graspdata.release.publish import publication_state
@@ -65,7 +66,8 @@ def tactile_settings(config: PipelineConfig) -> TactileStageConfig:
 
 
 def tactile_jobs(workdir: Path, config: PipelineConfig) -> list[TactileJob]:
-    """The stage's jobs for ``config`` on ``workdir`` (objects from its object table)."""
+    """The stage's jobs for ``config`` on ``workdir`` (objects from its object table), each
+    with the driver's hand model, which its worker's must be."""
     section = tactile_settings(config)
     objects = select_objects(workdir, section.object_ids, section.families, section.max_objects)
     return plan_jobs(
@@ -80,6 +82,7 @@ def tactile_jobs(workdir: Path, config: PipelineConfig) -> list[TactileJob]:
         section.tactile_protocol(),
         section.sim_params(),
         _fill_model(section),
+        get_hand(section.hand).model_sha256,
     )
 
 
@@ -177,6 +180,8 @@ def _status(ctx: StatusContext) -> StageStatus:
     """Per (object, weight level) job: its shard's cache key against the expected one."""
     try:
         jobs = tactile_jobs(ctx.workdir, ctx.config)
+    except HandFolderError:  # the hand's folder, not the objects: said as it is
+        raise
     except ValueError as error:  # no object table yet (a first run in its object stage)
         return StageStatus("tactile", "pending", pending=1, detail=f"waits for objects: {error}")
     failed_names = ctx.run.failed.get("tactile", {})  # the run log names a job's object

@@ -70,6 +70,9 @@ class TactileJob:
     params: SimParams
     fill_model: FillModel
     out_dir: Path
+    # the driver's hand model: a worker with another is refused. Not in the cache key,
+    # which hashes the worker's model (the same one, once accepted) and never the job
+    hand_sha256: str | None = None
 
     @property
     def name(self) -> str:
@@ -187,7 +190,7 @@ def run_job(job: TactileJob) -> TactileOutcome:
     their arrays are incomplete and must not be released.
     """
     start = time.perf_counter()
-    hand = get_hand_of_run(job.hand_name, None)  # a worker: its own GRASPDATA_HAND_PATH
+    hand = get_hand_of_run(job.hand_name, job.hand_sha256)  # its own GRASPDATA_HAND_PATH
     key = job_cache_key(job, hand.model_sha256)
     if job.arrays_path.is_file() and read_cache_key(job.table_path) == key:
         table = pq.read_table(job.table_path, columns=["success"])
@@ -305,8 +308,10 @@ def plan_jobs(
     protocol: TactileProtocol,
     params: SimParams,
     fill_model: FillModel,
+    hand_sha256: str | None = None,
 ) -> list[TactileJob]:
-    """One job per (object, weight level), objects in the given order."""
+    """One job per (object, weight level), objects in the given order; ``hand_sha256``:
+    the driver's model of ``hand_name``, which a worker's must be."""
     out_dir = tactile_dir(workdir) / "shards"
     jobs = []
     for record in objects:
@@ -328,6 +333,7 @@ def plan_jobs(
                     params=params,
                     fill_model=fill_model,
                     out_dir=out_dir,
+                    hand_sha256=hand_sha256,
                 )
             )
     return jobs

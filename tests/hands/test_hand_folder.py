@@ -344,3 +344,63 @@ def test_a_worker_with_other_grasp_roles_of_the_hand_is_refused(tmp_path):
     assert roles != "0" * 64
     with pytest.raises(HandFolderError, match="grasp_roles.json sha256 .* the run's has 0000"):
         sample_object(job)
+
+
+def _evaluation_job(tmp_path: Path, hand_dir: Path | None, hand: str, hand_sha256: str):
+    from graspdata.evaluation.pregrasp import PregraspRule
+    from graspdata.evaluation.run import ObjectEvaluationJob
+    from graspdata.trial_params import SimParams
+
+    rule = PregraspRule(0.05, 0.5, 0.05)
+    return ObjectEvaluationJob(
+        "m", "x", tmp_path, hand_dir, hand, SimParams(), rule, False, (), tmp_path / "s", "key",
+        hand_sha256,
+    )  # fmt: skip
+
+
+def _tactile_job(tmp_path: Path, hand: str, hand_sha256: str):
+    from graspdata.tactile.conditions import FillModel
+    from graspdata.tactile.protocol import TactileProtocol
+    from graspdata.tactile.stage import TactileJob
+    from graspdata.trial_params import SimParams
+
+    return TactileJob(
+        "x", tmp_path, "key", 1e-4, "empty", (), 0, hand, TactileProtocol(), SimParams(),
+        FillModel(1000.0, 0.9, None), tmp_path, hand_sha256,
+    )  # fmt: skip
+
+
+def test_an_evaluate_or_tactile_worker_with_another_model_of_the_hand_is_refused(
+    tmp_path, monkeypatch
+):
+    """Their workers looked the hand up by name without the driver's hash: a Ray node whose
+    GRASPDATA_HAND_PATH lists another model of that name simulated with it, unsaid."""
+    from graspdata.evaluation.run import _hand, evaluate_object
+    from graspdata.tactile.stage import run_job
+
+    driver = _copy(tmp_path / "driver", "mine")
+    _edit_metadata(driver, lambda m: m.update(name="mine"))
+    worker = _copy(tmp_path / "worker", "mine")
+    _edit_metadata(worker, lambda m: m.update(name="mine"))
+    _edit_mjcf(worker, "<worldbody>", '<option timestep="0.001"/>\n  <worldbody>')
+    monkeypatch.setenv(HAND_PATH_VARIABLE, str(driver))
+    get_hand.cache_clear()
+    model_sha256 = get_hand("mine").model_sha256  # the run's, as its driver planned it
+    monkeypatch.setenv(HAND_PATH_VARIABLE, str(worker))  # a node with another "mine"
+    get_hand.cache_clear()
+    _hand.cache_clear()
+    assert get_hand("mine").model_sha256 != model_sha256
+    refused = rf"hand 'mine' in this worker \({worker}\) has model sha256 .* the run's has "
+    refused += model_sha256[:12]
+    for task, job in (
+        (evaluate_object, _evaluation_job(tmp_path, None, "mine", model_sha256)),
+        (run_job, _tactile_job(tmp_path, "mine", model_sha256)),
+    ):
+        with pytest.raises(HandFolderError, match=refused):
+            task(job)
+    # a release's own hand folder, changed on this node since the driver read it
+    job = _evaluation_job(tmp_path, SHIPPED.folder, SHIPPED.name, "0" * 64)
+    with pytest.raises(HandFolderError, match="hand 'dlr_hit_2' in this worker .* has 0000"):
+        evaluate_object(job)
+    get_hand.cache_clear()
+    _hand.cache_clear()
