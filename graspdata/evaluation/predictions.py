@@ -14,10 +14,15 @@ norm is off by more than 1e-3 (within that it is normalised), an angle more than
 0.01 rad outside the hand's limits (within that it is clipped), a wrist too far from the
 object for the hand to touch it on the trial's path (``WristReach``: such a row is a
 translation in mm, another frame or a diverged model, not a grasp).
+
+A reason names what is wrong and the row's values (a distance, a norm, an excess), so no
+two rows' reasons read alike; ``invalid_kind`` is the reason's kind without the values
+(``INVALID_KINDS``), by which the report counts the invalid rows.
 """
 
 from __future__ import annotations
 
+import re
 import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -374,6 +379,56 @@ def check_row(
     if excess > JOINT_LIMIT_TOLERANCE_RAD:
         return None, f"joint_angles[{worst}]: {excess:.4g} rad outside the hand's limits"
     return (translation, quaternion / norm, np.clip(theta, joint_lower_rad, joint_upper_rad)), None
+
+
+def duplicate_reason(grasp_index: int, first_row: int) -> str:
+    """Why a row whose (method, object, grasp_index) an earlier row has is invalid."""
+    return f"duplicate grasp_index {grasp_index} (first at row {first_row})"
+
+
+# Each reason built above (check_row, _floats, grasp_indices, duplicate_reason) as a
+# pattern of its whole text, and its kind: the reason less the row's own values. The
+# kinds are stable names (the report's, summary.json's ``invalid_kinds``); a new reason
+# needs its line here, or it is a kind of its own (tests/evaluation/test_invalid_kinds.py).
+_FIELD = r"(?P<field>wrist_translation|wrist_quaternion_wxyz|joint_angles)"
+INVALID_KINDS: tuple[tuple[re.Pattern[str], str], ...] = tuple(
+    (re.compile(pattern, re.DOTALL), kind)
+    for pattern, kind in (
+        (r"unknown object .*", "unknown object"),
+        (_FIELD + r": missing", "{field}: missing"),
+        (_FIELD + r": not numbers", "{field}: not numbers"),
+        (_FIELD + r": \d+ values, expected \d+", "{field}: wrong number of values"),
+        (_FIELD + r": NaN or Inf", "{field}: NaN or Inf"),
+        (_FIELD + r": beyond float32's range .*", "{field}: beyond float32's range"),
+        (
+            r"wrist_translation: \S+ m from the object's origin, farther than .*",
+            "wrist_translation: too far from the object",
+        ),
+        (
+            r"wrist_quaternion_wxyz: norm \S+, not within 1e-3 of 1",
+            "wrist_quaternion_wxyz: norm not within 1e-3 of 1",
+        ),
+        (
+            r"joint_angles\[\d+\]: \S+ rad outside the hand's limits",
+            "joint_angles: outside the hand's limits",
+        ),
+        (
+            r"grasp_index .* is not a non-negative integer",
+            "grasp_index: not a non-negative integer",
+        ),
+        (r"duplicate grasp_index \d+ \(first at row \d+\)", "duplicate grasp_index"),
+    )
+)
+
+
+def invalid_kind(reason: str) -> str:
+    """The kind of an invalid row's ``reason`` (``INVALID_KINDS``); a reason of no known
+    form is its own kind, so the report still shows it."""
+    for pattern, kind in INVALID_KINDS:
+        match = pattern.fullmatch(reason)
+        if match is not None:
+            return kind.format(**match.groupdict())
+    return reason
 
 
 def row_values(table: pa.Table, row: int) -> dict[str, object]:

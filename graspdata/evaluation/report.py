@@ -10,10 +10,11 @@ whose hands go into the object is seen here: the trial's approach stops at first
 and closing pushes the object away, so the settled depth hides it). The same per object
 set (the object table's ``source``: ``ycb-like`` seen, ``egad-like`` unseen, or whatever
 the objects carry) and per object;
-failure reasons; contacts per finger of the successes; and the **diversity** of the
-successful grasps as DexGraspNet measures it: per joint, the entropy (nats) of the
-histogram of the generated angles over 100 equal bins of the joint's range, then the
-mean over the hand's independent joints (``graspdata.sim.diversity.entropy_joints``;
+failure reasons; the invalid rows by the kind of their reason (``invalid_kinds``: a count
+and the first row's reason, values included); contacts per finger of the successes; and
+the **diversity** of the successful grasps as DexGraspNet measures it: per joint, the
+entropy (nats) of the histogram of the generated angles over 100 equal bins of the joint's
+range, then the mean over the hand's independent joints (``graspdata.sim.diversity.entropy_joints``;
 0: every success has the same θ; ln 100 = 4.6 at most; null, "–", without a success).
 """
 
@@ -28,6 +29,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+import graspdata.evaluation.predictions as preds
 from graspdata.atomic import write_bytes_atomic, write_json_atomic
 from graspdata.release.datacard import legend_if_labelled, markdown_table, save_png
 from graspdata.sim.diversity import ENTROPY_BINS, joint_entropy, mean_entropy
@@ -61,6 +63,20 @@ def _metrics(rows: list[dict[str, Any]]) -> dict[str, Any]:
             None if generated_volume is None else 1e6 * generated_volume
         ),
     }
+
+
+def invalid_kinds(invalid: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Invalid rows grouped by their reason's kind (``predictions.invalid_kind``), the most
+    frequent first: how many, and the first row of each with its reason and values. A
+    reason holds the row's values, so a diverged model's rows would each be a group."""
+    kinds: dict[str, dict[str, Any]] = {}
+    for r in invalid:
+        reason = str(r["invalid_reason"])
+        kind = kinds.setdefault(
+            preds.invalid_kind(reason), {"grasps": 0, "example_row": r["row"], "example": reason}
+        )
+        kind["grasps"] += 1
+    return dict(sorted(kinds.items(), key=lambda item: (-item[1]["grasps"], item[0])))
 
 
 def summarize(
@@ -110,6 +126,7 @@ def summarize(
             "invalid_reasons": dict(
                 sorted(Counter(r["invalid_reason"] for r in mine if not r["valid"]).items())
             ),
+            "invalid_kinds": invalid_kinds([r for r in mine if not r["valid"]]),
             "contacts_per_finger": {
                 f: {
                     "mean": float(contacts[:, i].mean()) if len(contacts) else None,
@@ -224,9 +241,17 @@ def render_report(summary: dict[str, Any]) -> str:
             f"Diversity of the successful grasps: mean joint-angle entropy {entropy_text}.",
             "",
         ]
-        if m["invalid_reasons"]:
-            invalid = list(m["invalid_reasons"].items())
-            lines += [markdown_table(["invalid input", "grasps"], invalid), ""]
+        if m["invalid_kinds"]:  # by kind: each row's own reason is in outcomes.parquet
+            invalid = [
+                (kind, v["grasps"], f"row {v['example_row']}: {v['example']}")
+                for kind, v in m["invalid_kinds"].items()
+            ]
+            lines += [markdown_table(["invalid input", "grasps", "first (row: reason)"], invalid)]
+            lines += [
+                "",
+                "Each invalid row's own reason: `invalid_reason` in `outcomes.parquet`.",
+                "",
+            ]
     lines += [f"![success by object]({PLOTS['success_by_object']})", ""]
     lines += [f"![penetration depth, settled and as generated]({PLOTS['depth']})", ""]
     return "\n".join(lines)

@@ -273,7 +273,7 @@ def plan_evaluation(
                 checked, reason = None, index
             if checked is not None and (method, object_id, index) in first_row:
                 first = first_row[(method, object_id, index)]
-                checked, reason = None, f"duplicate grasp_index {index} (first at row {first})"
+                checked, reason = None, preds.duplicate_reason(index, first)
             if checked is None:
                 number = index if isinstance(index, int) else None
                 invalid.append(_invalid_row(method, object_id, number, row, str(reason)))
