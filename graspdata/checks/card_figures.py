@@ -37,16 +37,19 @@ class Stated:
     """One statement of a card: ``pattern`` (a regular expression over its lines) holds the
     figures as groups; ``expected`` are the manifest's, as the card writes them.
 
-    ``section``, a heading line, limits the search to that section (up to the next heading).
-    With ``every``, ``pattern`` is a table row matched as often as the card has it: when the
-    table's header row (``every``) is in the card, its rows must be ``expected`` (a list).
+    ``section``, a heading line, limits the search to that section (up to the next heading);
+    ``table``, a table's header row, to that table's rows (another table's rows may start
+    with the same cell: an object family named ``test``). With ``every``, ``pattern`` is a
+    row matched as often as the table has it: when the table is in the card, its rows must
+    be ``expected`` (a list).
     """
 
     what: str
     pattern: str
     expected: tuple[Any, ...] | list[tuple[Any, ...]]
     section: str | None = None
-    every: str | None = None
+    table: str | None = None
+    every: bool = False
 
 
 def _as_text(values: Iterable[Any]) -> tuple[str, ...]:
@@ -65,14 +68,21 @@ def _section(text: str, heading: str) -> str | None:
     return text[match.end() : following.start() if following else len(text)]
 
 
+def _table(text: str, header: str) -> str | None:
+    """The rows of the table whose header row is ``header`` (the lines after it that
+    start with ``|``, its separator row included), or None when the card has no such table."""
+    match = re.search(rf"^{re.escape(header)}\n((?:\|.*(?:\n|$))*)", text, re.M)
+    return None if match is None else match.group(1)
+
+
 def _check_statement(text: str, stated: Stated, file: str, report: CheckReport) -> None:
     where = text if stated.section is None else _section(text, stated.section)
+    if where is not None and stated.table is not None:
+        where = _table(where, stated.table)
     if where is None:
         return
     within = f" (section {stated.section!r})" if stated.section else ""
-    if stated.every is not None:
-        if re.search(rf"^{re.escape(stated.every)}$", where, re.M) is None:
-            return
+    if stated.every:
         found = Counter(_as_text(m.groups()) for m in re.finditer(stated.pattern, where, re.M))
         expected = Counter(_as_text(row) for row in stated.expected)
         if found != expected:

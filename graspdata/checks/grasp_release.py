@@ -507,13 +507,15 @@ def _card_statements(m: dict[str, Any]) -> list[Stated]:
             "objects table",
             r"^\| (total|kept \(experiences\)|dropped: [^|]+?) \| (\d+) \|$",
             [("total", objects), ("kept (experiences)", kept), *dropped],
-            every="| objects | count |",
+            table="| objects | count |",
+            every=True,
         ),
         Stated(
             "grasps per split table",
             r"^\| (train|val|test|all) \| (\d+) \|",
             [*((s, grasps[s]) for s in layout.SPLITS), ("all", total)],
-            every="| split | grasps | share |",
+            table="| split | grasps | share |",
+            every=True,
         ),
         Stated(
             "released successes and failures",

@@ -197,7 +197,8 @@ def _card_statements(m: dict[str, Any], infos: dict[str, dict[str, Any]]) -> lis
                 for name, b in m["benchmarks"].items()
             ],
             section="## Composition",
-            every="| benchmark | tasks | images | train | val |",
+            table="| benchmark | tasks | images | train | val |",
+            every=True,
         ),
         Stated(
             "source images",
@@ -216,7 +217,8 @@ def _card_statements(m: dict[str, Any], infos: dict[str, dict[str, Any]]) -> lis
                     for t in info["tasks"]
                 ],
                 section=f"### {name}",
-                every="| task | name | images | train | val |",
+                table="| task | name | images | train | val |",
+                every=True,
             ),
             Stated(
                 "images left out",

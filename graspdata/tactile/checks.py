@@ -586,9 +586,15 @@ def _card_statements(m: TactileManifest) -> list[Stated]:
                 *((s, getattr(counts.trials_per_split, s)) for s in layout.SPLITS),
                 ("all", counts.trials),
             ],
-            every="| split | trials | successes |",
+            table="| split | trials | successes |",
+            every=True,
         ),
-        Stated("successes of all trials", r"^\| all \| \d+ \| (\d+) \|$", (counts.success,)),
+        Stated(
+            "successes of all trials",
+            r"^\| all \| \d+ \| (\d+) \|$",
+            (counts.success,),
+            table="| split | trials | successes |",
+        ),
         Stated(
             "instances",
             r"^- \*\*Instances\.\*\* (\d+) simulated grasp trials of the (\S+) hand on (\d+) "

@@ -943,3 +943,15 @@ def test_an_unreadable_file_does_not_stop_the_checksum_check_of_the_others(relea
     messages = [str(p) for p in report.problems_of("checksums")]
     assert messages and all("crc32c" in m for m in messages), messages  # no "cannot be checked"
     assert report.problems_of("table-schemas")  # the unreadable table, named where it belongs
+
+
+def test_a_family_named_like_a_split_is_not_a_split_row(release, tmp_path):
+    """A mesh folder's family is its top folder (``meshes/test/...``), so a row of the card's
+    family table can start as a split table row does: only the split table's rows count."""
+    root = Path(shutil.copytree(release, tmp_path / release.name))
+    family_row = r"^(\| )([^|\s]+)( \| \d+ \| \d+ \| \d+ \| \d+ \| [0-9.]+ \|)$"
+    _edit_card(family_row, lambda m: f"{m[1]}test{m[3]}")(root)
+    card = (root / "data_card.md").read_text()
+    assert len(re.findall(r"^\| test \|", card, re.M)) == 2  # the split's row and the family's
+    report = check_release(root)
+    assert report.ok, report.lines()
