@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from graspdata.atomic import sha256_file, sha256_json
@@ -34,9 +35,14 @@ DATASET_STAGE_VERSION = 1
 
 
 def _trials_fingerprint(path: Path) -> str | None:
+    """The file's cache key, else its bytes' sha256 (an unreadable file too: it is no
+    state a table was built from, so status calls the tables stale, it does not crash)."""
     if not path.is_file():
         return None
-    metadata = pq.read_schema(path).metadata or {}
+    try:
+        metadata = pq.read_schema(path).metadata or {}
+    except (OSError, pa.ArrowInvalid):
+        return f"unreadable:sha256:{sha256_file(path)}"
     key = metadata.get(CACHE_KEY_METADATA)
     return key.decode() if key else f"sha256:{sha256_file(path)}"
 

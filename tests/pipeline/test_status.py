@@ -116,3 +116,15 @@ def test_the_release_is_done_only_as_built_from_the_present_workdir(finished_run
     manifest.write_text(manifest.read_text().replace('"tiny"', '"tiny" '))
     release = _states(copy, moved)["release"]
     assert release.state == "stale" and "not the release this workdir published" in release.detail
+
+
+def test_a_truncated_trial_file_is_stale_not_a_crash(finished_run, tmp_path):
+    """Status reads each trial file's key; a truncated one is named by its bytes, so the
+    tables built from it are stale and the rerun says what is wrong with the file."""
+    work, releases, _ = finished_run
+    copy = shutil.copytree(work, tmp_path / "work")
+    trial = sorted((copy / "trials").glob("*.parquet"))[0]
+    trial.write_bytes(trial.read_bytes()[:100])
+    states = _states(copy, releases)
+    assert states["filter"].state != "done", states["filter"]
+    assert states["release"].state != "done", states["release"]
