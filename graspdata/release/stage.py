@@ -445,15 +445,21 @@ def _release_status(ctx: StatusContext) -> StageStatus:
 
 
 def _last_published(published: dict[str, Any], configured: str, current: str) -> str:
-    """``; last published <name> <version> (...) from the present state`` when the
-    release this workdir published last is not the configured one, else ''."""
+    """``; last published <name> <version> (...) from the present state`` (or from other
+    inputs or settings) when the release this workdir published last is not the
+    configured one, else ''."""
     last = published.get("last")
     record = published["releases"].get(last) if isinstance(last, str) else None
     if last == configured or not isinstance(record, dict):
         return ""
-    state = "the present" if record.get("inputs_sha256") == current else "an earlier"
+    state = (
+        "the present state"
+        if record.get("inputs_sha256") == current
+        # an earlier state, or a command's own config (graspdata release -c other.toml)
+        else "other inputs or settings than the run's config has now"
+    )
     name, _, version = last.rpartition("/")
-    return f"; last published {name} {version} ({record.get('path')}) from {state} state"
+    return f"; last published {name} {version} ({record.get('path')}) from {state}"
 
 
 FILTER = Stage(
