@@ -30,7 +30,7 @@ from graspdata.checks.assets import (
     check_object_model,
 )
 from graspdata.checks.card_figures import Stated
-from graspdata.checks.grasps import COUPLING_TOLERANCE_RAD, JOINT_LIMIT_TOLERANCE_RAD
+from graspdata.checks.grasps import COUPLING_TOLERANCE_RAD
 from graspdata.checks.report import CheckReport
 from graspdata.hands.spec import HandSpec, load_hand_spec
 from graspdata.release.kinds import ReleaseKind
@@ -73,6 +73,12 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     card_figures.CHECK,
 )
 _TIME_TOLERANCE_S = 1e-6
+
+# A trial records whole trajectories, with the drives pressing fingers on the object: MuJoCo's
+# soft joint limits gave way by up to 0.0058 rad (measured at twice the rated force level),
+# close to the settled grasps' 0.01 rad (graspdata.checks.grasps). Five times that margin
+# still refuses degrees for radians or another hand's ranges.
+TRAJECTORY_JOINT_LIMIT_TOLERANCE_RAD = 0.03
 
 
 def _check_conditions(
@@ -413,15 +419,16 @@ def _check_joint_ranges(
     trials = _trial_rows(rows, joints.shape[0])
     lower, upper = np.asarray(hand.joint_lower_rad), np.asarray(hand.joint_upper_rad)
     # NaN compares False: finite-values names it
-    outside = (joints < lower - JOINT_LIMIT_TOLERANCE_RAD) | (
-        joints > upper + JOINT_LIMIT_TOLERANCE_RAD
+    outside = (joints < lower - TRAJECTORY_JOINT_LIMIT_TOLERANCE_RAD) | (
+        joints > upper + TRAJECTORY_JOINT_LIMIT_TOLERANCE_RAD
     )
     for joint in np.flatnonzero(outside.any(axis=(0, 1))):
         bad = np.flatnonzero(outside[:, :, joint].any(axis=1))
         values = joints[bad[0], outside[bad[0], :, joint], joint]
         message = (
             f"joints: {names[joint]} at {values[0]:.4g} rad, outside "
-            f"[{lower[joint]:.4g}, {upper[joint]:.4g}] (tolerance {JOINT_LIMIT_TOLERANCE_RAD})"
+            f"[{lower[joint]:.4g}, {upper[joint]:.4g}] "
+            f"(tolerance {TRAJECTORY_JOINT_LIMIT_TOLERANCE_RAD})"
         )
         _report_trials(report, "joint-limits", bad, trials, message)
     index = {name: i for i, name in enumerate(names)}
