@@ -21,9 +21,19 @@ TRIALS_DIR = "trials"
 DATASET_DIR = "dataset"
 TACTILE_DIR = "tactile"
 CORNELL_DIR = "cornell"
+# Caches of intermediate results that no release copies (safe to delete between runs).
+CACHE_DIR = "cache"
 # The folders the stages write below a workdir (what a run may clean of a killed run's
 # temporaries; an evaluation's output folder inside a workdir is not one of them).
-STAGE_FOLDERS = (OBJECTS_DIR, CANDIDATES_DIR, TRIALS_DIR, DATASET_DIR, TACTILE_DIR, CORNELL_DIR)
+STAGE_FOLDERS = (
+    OBJECTS_DIR,
+    CANDIDATES_DIR,
+    TRIALS_DIR,
+    DATASET_DIR,
+    TACTILE_DIR,
+    CORNELL_DIR,
+    CACHE_DIR,
+)
 
 
 def stage_folders(workdir: Path) -> list[Path]:
@@ -38,6 +48,13 @@ HAND_METADATA = b"graspdata.hand"  # the hand a candidates file was sampled for
 def objects_dir(workdir: Path) -> Path:
     """``WORKDIR/objects``: one folder per object and the object table."""
     return Path(workdir) / OBJECTS_DIR
+
+
+def decompositions_dir(workdir: Path) -> Path:
+    """``WORKDIR/cache/decompositions``: ``<key>.npz``, an object's convex hulls by the
+    sha256 of what decomposed them (the object stage reuses them when only settings the
+    hulls do not depend on change; no release copies them)."""
+    return Path(workdir) / CACHE_DIR / "decompositions"
 
 
 def candidates_dir(workdir: Path) -> Path:

@@ -4,7 +4,9 @@
 content hash (source bytes + processing settings + code version): when the
 object's folder already holds a ``meta.json`` with the same key, nothing is
 recomputed. Every outcome, including a rejection, is a record; an exception
-escapes only for infrastructure failures (disk full, ...).
+escapes only for infrastructure failures (disk full, ...). A build whose mesh, coacd
+settings and seed are unchanged takes its hulls from the job's decomposition cache
+(``graspdata.objects.hull_cache``) instead of running coacd again.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ import trimesh
 
 from graspdata.atomic import atomic_dir, sha256_bytes, sha256_file, sha256_json
 from graspdata.config import ProcessingConfig
-from graspdata.objects.decomposition import decompose, hull_gap_m
+from graspdata.objects.decomposition import hull_gap_m
+from graspdata.objects.hull_cache import cached_decompose
 from graspdata.objects.mjcf import MJCF_NAME, VISUAL_MESH, hull_file_name, object_mjcf
 from graspdata.objects.pointcloud import sample_surface_cloud
 from graspdata.objects.repair import MeshRejected, validate_and_repair
@@ -40,20 +43,29 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class ObjectJob:
-    """Everything a worker needs to process one object (picklable)."""
+    """Everything a worker needs to process one object (picklable).
+
+    ``decompositions_dir``: the decomposition cache (``WORKDIR/cache/decompositions``);
+    None decomposes every build afresh.
+    """
 
     source: ObjectSource
     processing: ProcessingConfig
     objects_dir: Path
+    decompositions_dir: Path | None = None
 
 
 @dataclass(frozen=True)
 class ObjectOutcome:
-    """A worker's answer: the table row, whether it came from cache, timings (s)."""
+    """A worker's answer: the table row, whether it came from cache, timings (s).
+
+    ``hulls_cached``: a build that took its hulls from the decomposition cache.
+    """
 
     record: dict[str, Any]
     cache_hit: bool
     seconds: dict[str, float]
+    hulls_cached: bool = False
 
 
 def cache_key(source: ObjectSource, source_sha256: str, config: ProcessingConfig) -> str:
@@ -174,8 +186,11 @@ def _cloud_seed(key: str) -> int:
     return int(key[:16], 16)
 
 
-def _build(job: ObjectJob, record: dict[str, Any], data: bytes, file_type: str) -> dict[str, float]:
-    """Process one object into its folder; fills ``record``; returns timings."""
+def _build(
+    job: ObjectJob, record: dict[str, Any], data: bytes, file_type: str
+) -> tuple[dict[str, float], bool]:
+    """Process one object into its folder; fills ``record``; returns timings and whether
+    the hulls came from the decomposition cache."""
     from graspdata.objects.sources import RawMesh
 
     config = job.processing
@@ -187,7 +202,7 @@ def _build(job: ObjectJob, record: dict[str, Any], data: bytes, file_type: str) 
     mass_kg, density, inertia = _mass_properties(mesh, job.source, config)
     seconds["repair"] = time.perf_counter() - start
     start = time.perf_counter()
-    decomposition = decompose(mesh, config.coacd)
+    decomposition, hulls_cached = cached_decompose(mesh, config.coacd, job.decompositions_dir)
     seconds["decompose"] = time.perf_counter() - start
     start = time.perf_counter()
     points, normals = sample_surface_cloud(
@@ -228,7 +243,7 @@ def _build(job: ObjectJob, record: dict[str, Any], data: bytes, file_type: str) 
         meta,
     )
     seconds["write"] = time.perf_counter() - start
-    return seconds
+    return seconds, hulls_cached
 
 
 def process_object(job: ObjectJob) -> ObjectOutcome:
@@ -249,12 +264,12 @@ def process_object(job: ObjectJob) -> ObjectOutcome:
         cached.update({name: record[name] for name in _IDENTITY_FIELDS})
         return ObjectOutcome(cached, cache_hit=True, seconds={})
     try:
-        seconds = _build(job, record, raw.data, raw.file_type)
+        seconds, hulls_cached = _build(job, record, raw.data, raw.file_type)
     except MeshRejected as exc:
         return _rejected(object_dir, record, str(exc))
     except (ValueError, RuntimeError) as exc:  # coacd or MuJoCo refused the geometry
         return _rejected(object_dir, record, f"{type(exc).__name__}: {exc}".splitlines()[0])
-    return ObjectOutcome(record, cache_hit=False, seconds=seconds)
+    return ObjectOutcome(record, cache_hit=False, seconds=seconds, hulls_cached=hulls_cached)
 
 
 # What a cached record takes from the current source rather than from its build.

@@ -34,7 +34,7 @@ from graspdata.stage import (
     combine_counts,
 )
 from graspdata.tasks import run_tasks
-from graspdata.workdir import objects_dir
+from graspdata.workdir import decompositions_dir, objects_dir
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +45,8 @@ class ObjectStageSummary:
 
     records: list[dict[str, Any]] = field(default_factory=list)
     cache_hits: int = 0
+    # Objects built again whose hulls came from the decomposition cache (no coacd run).
+    hulls_cached: int = 0
     seconds: float = 0.0
     table: Path | None = None
     # Objects whose task failed (a worker died, an OSError): rows of status rejected with
@@ -213,7 +215,8 @@ def build_objects(
     out_dir.mkdir(parents=True, exist_ok=True)
     existing = read_records(workdir) if merge else []
     _refuse_replacing_other_files(existing, sources)
-    jobs = [ObjectJob(s, config.processing, out_dir) for s in sources]
+    hull_cache = decompositions_dir(workdir)
+    jobs = [ObjectJob(s, config.processing, out_dir, hull_cache) for s in sources]
     results = run_tasks(process_object, jobs, executor, "objects", show_progress)
     outcomes: dict[int, ObjectOutcome] = dict(results.values)
     failures = {}
@@ -225,6 +228,7 @@ def build_objects(
     summary = ObjectStageSummary(failures=failures)
     summary.records = [outcomes[i].record for i in range(len(jobs))]
     summary.cache_hits = sum(o.cache_hit for o in outcomes.values())
+    summary.hulls_cached = sum(o.hulls_cached for o in outcomes.values())
     rows = _merged_rows(existing, summary.records, config) if merge else summary.records
     summary.table = write_table(workdir, rows)
     summary.seconds = time.perf_counter() - start

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspdata.objects import processing
+from graspdata.objects import hull_cache, processing
 from graspdata.objects.mjcf import drop_scene_spec, load_object_spec
 from graspdata.objects.pointcloud import sample_surface_cloud
 from graspdata.objects.processing import ObjectJob, process_object
@@ -123,7 +123,7 @@ def test_second_run_is_a_cache_hit_and_does_no_decomposition(
     def no_coacd(*args, **kwargs):
         raise AssertionError("coacd ran on a cache hit")
 
-    monkeypatch.setattr(processing, "decompose", no_coacd)
+    monkeypatch.setattr(hull_cache, "decompose", no_coacd)
     second = process_object(job)
     assert second.cache_hit
     assert second.record == first.record
