@@ -72,6 +72,12 @@ def test_build_list_show(tmp_path, meshes):
     )
     assert result.exit_code == 0, result.output
     assert "2 objects: 2 ok" in result.output
+    assert "cached hulls" not in result.output
+    fewer = _invoke(
+        "objects", "build", "mesh-dir", str(meshes), "-w", str(work), "-j", "1", "--points", "64"
+    )  # another point count: new folders, the same hulls
+    assert fewer.exit_code == 0, fewer.output
+    assert "0 rejected (0 from cache, 2 rebuilt on cached hulls)" in fewer.output
     listing = _invoke("objects", "list", "-w", str(work), "--json")
     ids = [json.loads(line)["object_id"] for line in listing.output.strip().splitlines()]
     assert ids == ["mesh_box", "mesh_can"]

@@ -95,8 +95,9 @@ def build(
     counts = summary.status_counts
     message = (
         f"{len(summary.records)} objects: {counts['ok']} ok, {counts['repaired']} repaired, "
-        f"{counts['rejected']} rejected ({summary.cache_hits} from cache) in "
-        f"{summary.seconds:.1f} s -> {summary.table}"
+        f"{counts['rejected']} rejected ({summary.cache_hits} from cache"
+        + (f", {summary.hulls_cached} rebuilt on cached hulls" if summary.hulls_cached else "")
+        + f") in {summary.seconds:.1f} s -> {summary.table}"
     )
     out.print(message, soft_wrap=True, highlight=False)
     if strict and summary.rejected:

@@ -264,11 +264,12 @@ def _run(ctx: StageContext) -> ObjectStageSummary:
     )
     counts = summary.status_counts
     log.info(
-        "objects: %d ok, %d repaired, %d rejected (%d cached) -> %s",
+        "objects: %d ok, %d repaired, %d rejected (%d cached, %d rebuilt on cached hulls) -> %s",
         counts["ok"],
         counts["repaired"],
         counts["rejected"],
         summary.cache_hits,
+        summary.hulls_cached,
         summary.table,
     )
     return summary
@@ -276,14 +277,17 @@ def _run(ctx: StageContext) -> ObjectStageSummary:
 
 def _line(summary: ObjectStageSummary, seconds: float) -> StageLine:
     counts = summary.status_counts
+    detail = f"{counts['ok']} ok, {counts['repaired']} repaired, {counts['rejected']} rejected"
+    if summary.hulls_cached:
+        detail += f"; {summary.hulls_cached} rebuilt on cached hulls"
     return StageLine(
         "objects",
         seconds,
         f"{len(summary.records)} objects",
         summary.cache_hits,
         len(summary.failures),
-        f"{counts['ok']} ok, {counts['repaired']} repaired, {counts['rejected']} rejected",
-        facts={"failures": dict(summary.failures)},
+        detail,
+        facts={"failures": dict(summary.failures), "hulls_cached": summary.hulls_cached},
     )
 
 

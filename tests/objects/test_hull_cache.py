@@ -15,7 +15,7 @@ from graspdata.objects import hull_cache
 from graspdata.objects.hull_cache import decomposition_key
 from graspdata.objects.processing import ObjectJob, process_object
 from graspdata.objects.sources import ObjectSource
-from graspdata.objects.stage import build_objects
+from graspdata.objects.stage import STAGE, build_objects
 from graspdata.workdir import decompositions_dir, objects_dir, stage_folders
 from tests.conftest import can_mesh, write_mesh
 
@@ -67,6 +67,9 @@ def test_settings_the_hulls_do_not_depend_on_reuse_them_byte_identically(
         patch.setattr(coacd, "run_coacd", _no_coacd)
         warm = _build(tmp_path / "w1", mesh_folder, changed)
     assert warm.cache_hits == 0 and warm.hulls_cached == 2
+    line = STAGE.line(warm, 1.0)  # the end-of-run table and the run log say so
+    assert line.detail.endswith("; 2 rebuilt on cached hulls") and line.facts["hulls_cached"] == 2
+    assert "cached hulls" not in STAGE.line(first, 1.0).detail
     fresh = _build(tmp_path / "w2", mesh_folder, changed)
     assert fresh.hulls_cached == 0
 
