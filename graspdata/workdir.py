@@ -50,6 +50,12 @@ def objects_dir(workdir: Path) -> Path:
     return Path(workdir) / OBJECTS_DIR
 
 
+def sources_cache_dir(workdir: Path) -> Path:
+    """``WORKDIR/cache/sources``: procedural object sources whose enumeration is a search
+    (the egad-like grid), by the sha256 of its arguments and code."""
+    return Path(workdir) / CACHE_DIR / "sources"
+
+
 def decompositions_dir(workdir: Path) -> Path:
     """``WORKDIR/cache/decompositions``: ``<key>.npz``, an object's convex hulls by the
     sha256 of what decomposed them (the object stage reuses them when only settings the

@@ -34,7 +34,7 @@ from graspdata.stage import (
     combine_counts,
 )
 from graspdata.tasks import run_tasks
-from graspdata.workdir import decompositions_dir, objects_dir
+from graspdata.workdir import decompositions_dir, objects_dir, sources_cache_dir
 
 log = logging.getLogger(__name__)
 
@@ -62,27 +62,32 @@ class ObjectStageSummary:
         return self.status_counts["rejected"]
 
 
-def enumerate_set(set_config: ObjectSetConfig, seed: int) -> list[ObjectSource]:
+def enumerate_set(
+    set_config: ObjectSetConfig, seed: int, cache_dir: Path | None = None
+) -> list[ObjectSource]:
     """The sources one configured set stands for; a folder or scales file that cannot be
-    read is an ``ObjectSetError`` (one line, before any object is built)."""
+    read is an ``ObjectSetError`` (one line, before any object is built). ``cache_dir``
+    keeps the egad-like search's result (``graspdata.objects.source_cache``)."""
     try:
-        return _enumerate_set(set_config, seed)
+        return _enumerate_set(set_config, seed, cache_dir)
     except (OSError, ValueError) as error:
         if set_config.source not in FOLDER_SOURCES:
             raise
         raise ObjectSetError(str(error)) from None
 
 
-def _enumerate_set(set_config: ObjectSetConfig, seed: int) -> list[ObjectSource]:
+def _enumerate_set(
+    set_config: ObjectSetConfig, seed: int, cache_dir: Path | None
+) -> list[ObjectSource]:
     set_seed = set_config.seed if set_config.seed is not None else seed
     if set_config.source == "ycb-like":
         from graspdata.objects import ycb_like
 
         sources = ycb_like.enumerate_sources(set_config.count or 12, set_seed)
     elif set_config.source == "egad-like":
-        from graspdata.objects import egad_like
+        from graspdata.objects.source_cache import egad_like_sources
 
-        sources = egad_like.enumerate_sources(set_config.count, set_seed, set_config.cells)
+        sources = egad_like_sources(set_config.count, set_seed, set_config.cells, cache_dir)
     elif set_config.source == "ycb-dir":
         sources = folders.enumerate_ycb_dir(set_config.path)
     elif set_config.source == "egad-dir":
@@ -108,9 +113,11 @@ class ObjectSetError(StageInputError):
     """Configured object sets that cannot be built together (one line, names the files)."""
 
 
-def enumerate_sets(config: ObjectsStageConfig, seed: int) -> list[ObjectSource]:
+def enumerate_sets(
+    config: ObjectsStageConfig, seed: int, cache_dir: Path | None = None
+) -> list[ObjectSource]:
     """All sources of a stage config; object ids must be unique across sets."""
-    sources = [s for set_config in config.sets for s in enumerate_set(set_config, seed)]
+    sources = [s for one in config.sets for s in enumerate_set(one, seed, cache_dir)]
     duplicates = [oid for oid, n in Counter(s.object_id for s in sources).items() if n > 1]
     if duplicates:
         clashes = "; ".join(
@@ -210,7 +217,7 @@ def build_objects(
     exactly this config's objects (``graspdata run``).
     """
     start = time.perf_counter()
-    sources = enumerate_sets(config, seed)
+    sources = enumerate_sets(config, seed, sources_cache_dir(workdir))
     out_dir = objects_dir(workdir)
     out_dir.mkdir(parents=True, exist_ok=True)
     existing = read_records(workdir) if merge else []
@@ -298,7 +305,10 @@ def _status(ctx: StatusContext) -> StageStatus:
     if ctx.config.objects is None or (finished and status.state != "pending"):
         return status  # the table is the finished stage's output: no need to enumerate
     try:
-        wanted = [s.object_id for s in enumerate_sets(ctx.config.objects, ctx.config.pipeline.seed)]
+        sources = enumerate_sets(
+            ctx.config.objects, ctx.config.pipeline.seed, sources_cache_dir(ctx.workdir)
+        )
+        wanted = [s.object_id for s in sources]
     except (OSError, ValueError):  # the run itself reports a config it cannot enumerate
         return status
     in_table = {r["object_id"] for r in read_records(ctx.workdir)}
