@@ -408,8 +408,8 @@ def _check_joint_ranges(
     manifest: TactileManifest,
     report: CheckReport,
 ) -> None:
-    """Every recorded joint angle inside the shipped hand's range, with the grasp releases'
-    tolerance for a soft-constrained simulation, and J3 = J2 where the hand couples them."""
+    """Every recorded joint angle inside the shipped hand's range, within the trajectories'
+    tolerance for MuJoCo's soft limits, and J3 = J2 where the hand couples them."""
     names = list(hand.joint_names)
     if names != manifest.sensors.joint_names:
         message = f"sensors.joint_names != the shipped hand's joints {names[:3]}…"
