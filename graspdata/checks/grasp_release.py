@@ -22,6 +22,7 @@ from graspdata.checks.columns import arrow_schema_problems
 from graspdata.checks.report import CheckReport
 from graspdata.config import ExperienceOrderConfig, FilterStageConfig, SimulateStageConfig
 from graspdata.release import layout
+from graspdata.release.file_kinds import grasp_release_files
 from graspdata.release.filter import decide
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.manifest_model import (
@@ -626,4 +627,5 @@ RELEASE_KIND = ReleaseKind(
     check_content=_check_content,
     readable_majors=READABLE_MAJORS,
     checksums_since="3.2.0",
+    release_files=grasp_release_files,
 )

@@ -3,15 +3,16 @@
 The runner reads ``manifest.json``, finds the release's kind
 (:mod:`graspdata.release.kinds`) and runs, in this order: the kind's manifest rules,
 the manifest's identity (its config hash, its folder), safe paths, every listed file
-present with its size and sha256, nothing unlisted, the checksums inside the data files,
-then the kind's content checks. When something a check needs is broken (no manifest, an
-unreadable table) the check is marked skipped with the reason instead of crashing, and the
-broken input is itself reported.
+present with its size and sha256, nothing unlisted, every file of a kind the release
+holds, the checksums inside the data files, then the kind's content checks. When
+something a check needs is broken (no manifest, an unreadable table) the check is marked
+skipped with the reason instead of crashing, and the broken input is itself reported.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -34,6 +35,12 @@ INTEGRITY_CHECKS: tuple[tuple[str, str], ...] = (
     ("files-present", "every file the manifest lists exists"),
     ("file-hashes", "file sizes and sha256 equal the manifest"),
     ("unlisted-files", "every file of the release is listed in the manifest; no symlinks"),
+    (
+        "file-kinds",
+        "every file, listed or not, is one the kind's writer puts in a release (its names and "
+        "patterns; a hand folder's MJCF, what it loads, and mesh, texture, JSON and text "
+        "files); nothing pickle-like",
+    ),
     (
         "checksums",
         "from the format that puts them there, every Parquet table has CRC32 page checksums "
@@ -139,6 +146,27 @@ def check_checksums(
                 report.add("checksums", relpath, message)
 
 
+def check_file_kinds(
+    root: Path, manifest: dict[str, Any], kind: ReleaseKind, safe: set[str], report: CheckReport
+) -> None:
+    """Every listed file (with a safe path) and every file present is of a kind a release
+    of ``kind`` holds (``kind.release_files``): a file of no such kind is named, whether its
+    hash is listed (then no other check reads it) or not (``unlisted-files`` names it too)."""
+    if kind.release_files is None:
+        report.skip("file-kinds", f"the {kind.name} kind names no file kinds")
+        return
+    allowed = kind.release_files(root, manifest)
+    present = {
+        (Path(folder) / name).relative_to(root).as_posix()
+        for folder, _, names in os.walk(root)
+        for name in names
+    }
+    for relpath in sorted((safe | present) - {MANIFEST}):
+        problem = allowed.problem(relpath)
+        if problem is not None:
+            report.add("file-kinds", relpath, problem)
+
+
 def check_release(path: Path) -> CheckReport:
     """Run every check of its kind on the release folder ``path``."""
     root = Path(path)
@@ -178,6 +206,8 @@ def check_release(path: Path) -> CheckReport:
         safe = check_paths(root, manifest, report)
     with report.guard("file-hashes", MANIFEST):
         check_listed_files(root, manifest, safe, report)
+    with report.guard("file-kinds", MANIFEST):
+        check_file_kinds(root, manifest, kind, safe, report)
     with report.guard("checksums", MANIFEST):
         check_checksums(root, manifest, kind, safe, report)
     kind.check_content(root, manifest, report)

@@ -13,6 +13,7 @@ the data card.
 from __future__ import annotations
 
 import json
+import re
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ from graspdata.cornell.release import (
     benchmark_path,
     parse_cornell_manifest,
 )
+from graspdata.release.file_kinds import FileRule, ReleaseFiles, exact
 from graspdata.release.kinds import ReleaseKind
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
@@ -276,6 +278,18 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
         card_figures.check_card_figures(root, DATA_CARD, _card_statements(payload, infos), report)
 
 
+def cornell_release_files(root: Path, manifest: dict[str, Any]) -> ReleaseFiles:
+    """What ``graspdata.cornell.release`` writes: each benchmark folder's task table and
+    manifest (no images: they stay in the workdir), and the card (no plots)."""
+    folder = f"{re.escape(BENCHMARKS_DIR)}/[^/]+"
+    rules = (
+        FileRule(f"{folder}/{re.escape(TASK_TABLE)}", f"{BENCHMARKS_DIR}/<name>/{TASK_TABLE}"),
+        FileRule(f"{folder}/{re.escape(MANIFEST)}", f"{BENCHMARKS_DIR}/<name>/{MANIFEST}"),
+        exact(DATA_CARD),
+    )
+    return ReleaseFiles(KIND, rules)
+
+
 RELEASE_KIND = ReleaseKind(
     name=KIND,
     format_version=FORMAT_VERSION,
@@ -284,4 +298,5 @@ RELEASE_KIND = ReleaseKind(
     manifest_problems=lambda payload: parse_cornell_manifest(payload)[1],
     check_content=_check_content,
     checksums_since="1.1.0",
+    release_files=cornell_release_files,
 )

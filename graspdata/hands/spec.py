@@ -514,7 +514,8 @@ def model_files_sha256(folder: Path, metadata_path: Path, mjcf_path: Path) -> st
 
 
 def folder_files(folder: Path) -> list[Path]:
-    """The files of a hand folder that a release copies, sorted: no hidden files, no Python."""
+    """The files of a hand folder, sorted: no hidden files, no Python (a release copies
+    those of them that :func:`shipped_hand_file` allows)."""
     files = []
     for path in sorted(Path(folder).rglob("*")):
         relative = path.relative_to(folder)
@@ -522,3 +523,43 @@ def folder_files(folder: Path) -> list[Path]:
         if path.is_file() and not hidden and path.suffix not in (".py", ".pyc"):
             files.append(path)
     return files
+
+
+# What a release's hand folder may hold besides the files its MJCF loads: MJCF (XML), the
+# JSON files, notes, and the mesh and texture types MuJoCo reads without a plugin (.mtl:
+# an OBJ's material file, which travels beside it). Any other type a model loads (a skin,
+# a height field, a decoder plugin's mesh) is allowed by being loaded.
+HAND_FILE_SUFFIXES = frozenset(
+    {".xml", ".mjcf", ".json", ".md", ".txt", ".stl", ".obj", ".msh", ".png", ".mtl"}
+)
+HAND_NOTICE_NAMES = frozenset({"LICENSE", "LICENCE", "COPYING", "NOTICE", "AUTHORS"})
+HAND_FILES_RULE = (
+    "a hand folder holds its MJCF, the files it loads, and files of type "
+    + ", ".join(sorted(s.lstrip(".") for s in HAND_FILE_SUFFIXES))
+    + " or named "
+    + ", ".join(sorted(HAND_NOTICE_NAMES))
+)
+
+
+def hand_loaded_files(folder: Path, mjcf_path: Path) -> frozenset[str]:
+    """The MJCF and every file it loads (``model_input_files``) inside ``folder``, as paths
+    relative to it; an MJCF that does not parse gives itself only."""
+    inside = _normal(folder)
+    names = {_normal(mjcf_path)}
+    try:
+        names.update(model_input_files(mjcf_path))
+    except Exception:  # noqa: BLE001 - a broken model is the hand checks' to name
+        pass
+    return frozenset(p.relative_to(inside).as_posix() for p in names if p.is_relative_to(inside))
+
+
+def shipped_hand_file(relative: str, loaded: frozenset[str] = frozenset()) -> bool:
+    """Whether a release's hand folder may hold the file at ``relative`` (a path in the
+    folder), not hidden: one ``loaded`` names (``hand_loaded_files``), or one of a type of
+    ``HAND_FILE_SUFFIXES`` or named as in ``HAND_NOTICE_NAMES`` (``LICENSE``)."""
+    path = Path(relative)
+    if any(part.startswith((".", "__")) for part in path.parts):
+        return False  # never copied (folder_files)
+    if relative in loaded:
+        return True
+    return path.suffix.lower() in HAND_FILE_SUFFIXES or path.name.upper() in HAND_NOTICE_NAMES

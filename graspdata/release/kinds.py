@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from graspdata.checks.report import CheckReport
+    from graspdata.release.file_kinds import ReleaseFiles
 
 # kind -> the module whose ``RELEASE_KIND`` describes it
 KIND_MODULES: dict[str, str] = {
@@ -43,6 +44,8 @@ class ReleaseKind:
     the kind's content checks (``content_checks``: name, description) into the report,
     after the runner has checked the manifest, its paths and the listed files. From format
     ``checksums_since`` on, every Parquet page and Zarr chunk of the kind carries a checksum.
+    ``release_files`` gives, from the release folder and its parsed manifest, the files a
+    release of the kind may hold (:mod:`graspdata.release.file_kinds`).
     """
 
     name: str
@@ -54,6 +57,7 @@ class ReleaseKind:
     readable_majors: tuple[int, ...] = ()  # default: the major of ``format_version``
     # the first format whose data files carry checksums (graspdata.release.integrity)
     checksums_since: str | None = None
+    release_files: Callable[[Path, dict[str, Any]], ReleaseFiles] | None = None
 
     def __post_init__(self) -> None:
         if not self.readable_majors:

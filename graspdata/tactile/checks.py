@@ -33,6 +33,13 @@ from graspdata.checks.card_figures import Stated
 from graspdata.checks.grasps import COUPLING_TOLERANCE_RAD
 from graspdata.checks.report import CheckReport
 from graspdata.hands.spec import HandSpec, load_hand_spec
+from graspdata.release.file_kinds import (
+    ReleaseFiles,
+    exact,
+    hand_folder_loads,
+    object_folder_rules,
+    zarr_rules,
+)
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.paths import path_problem
 from graspdata.release.split import assign_splits, split_counts
@@ -723,6 +730,27 @@ def _check_content(root: Path, data: dict[str, Any], report: CheckReport) -> Non
     return report
 
 
+def tactile_release_files(root: Path, manifest: dict[str, Any]) -> ReleaseFiles:
+    """What ``graspdata.tactile.publish`` writes: the trial table, ``trials.zarr`` (the
+    layout's arrays and the time axis), the object folders, the hand folder with the
+    sensorised MJCF, the protocol file, the card and its plots."""
+    from graspdata.tactile.card import PLOT_FILES
+
+    hand = manifest.get("hand")
+    mjcfs = [hand.get(key) for key in ("mjcf", "tactile_mjcf")] if isinstance(hand, dict) else []
+    arrays = {name: 1 + len(axes) for name, (_, axes, _) in layout.ZARR_ARRAYS.items()}
+    rules = (
+        exact(layout.TRIALS_TABLE),
+        *zarr_rules(layout.TRIALS_ZARR, {**arrays, layout.TIME_ARRAY: 1}),
+        *object_folder_rules(layout.MESHES_DIR),
+        exact(layout.PARAMS_FILE),
+        exact(layout.DATA_CARD),
+        *(exact(path) for path in PLOT_FILES.values()),
+    )
+    loaded = hand_folder_loads(root, layout.HAND_DIR, mjcfs)
+    return ReleaseFiles(layout.KIND, rules, layout.HAND_DIR, loaded)
+
+
 RELEASE_KIND = ReleaseKind(
     name=layout.KIND,
     format_version=layout.FORMAT_VERSION,
@@ -731,4 +759,5 @@ RELEASE_KIND = ReleaseKind(
     manifest_problems=lambda manifest: parse_tactile_manifest(manifest)[1],
     check_content=_check_content,
     checksums_since="1.1.0",
+    release_files=tactile_release_files,
 )

@@ -208,6 +208,23 @@ def _card_task_row(root: Path) -> None:
     save_manifest(root, load_manifest(root))
 
 
+def _add_file(relpath: str, data: Callable[[Path], bytes]) -> Callable[[Path], None]:
+    """A file no writer writes, listed with its hash."""
+
+    def corrupt(root: Path) -> None:
+        (root / relpath).parent.mkdir(parents=True, exist_ok=True)
+        (root / relpath).write_bytes(data(root))
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _pickled(_root: Path) -> bytes:
+    import pickle
+
+    return pickle.dumps([1, 2, 3])
+
+
 BENCHMARK_FILE = f"benchmarks/{BENCHMARK}/manifest.json"
 TABLE_FILE = f"benchmarks/{BENCHMARK}/tasks.parquet"
 T, B, M = TABLE_FILE, BENCHMARK_FILE, "manifest.json"
@@ -264,6 +281,27 @@ CORRUPTIONS = {
         f"tasks table (section '### {BENCHMARK}'): rows (0, width-00, 3, 2, 1) the manifest does "
         "not give; lacks the manifest's (0, width-00, 2, 1, 1)",
         "data_card.md",
+    ),
+    "a pickle beside the card": (
+        _add_file("tasks.pkl", _pickled),
+        "file-kinds",
+        "a pickle-like file (.pkl): loading one can run code",
+        "tasks.pkl",
+    ),
+    "an earlier task table kept in a benchmark folder": (
+        _add_file(
+            f"benchmarks/{BENCHMARK}/tasks-old.parquet", lambda root: (root / T).read_bytes()
+        ),
+        "file-kinds",
+        "no cornell-benchmarks release holds such a file (benchmarks/ holds "
+        "benchmarks/<name>/tasks.parquet, benchmarks/<name>/manifest.json)",
+        f"benchmarks/{BENCHMARK}/tasks-old.parquet",
+    ),
+    "an image copied into the release": (
+        _add_file("images/pcd0100r.png", lambda root: b"\x89PNG\r\n"),
+        "file-kinds",
+        "no cornell-benchmarks release holds such a file (it holds benchmarks/, data_card.md)",
+        "images/pcd0100r.png",
     ),
     "folder of no benchmark": (
         _stray_folder,

@@ -404,3 +404,48 @@ def test_an_evaluate_or_tactile_worker_with_another_model_of_the_hand_is_refused
         evaluate_object(job)
     get_hand.cache_clear()
     _hand.cache_clear()
+
+
+def test_a_release_copies_the_kinds_of_file_a_release_holds_and_what_the_model_loads(
+    tmp_path, caplog
+):
+    """Notes, a license, meshes, MJCFs in a subfolder and a file of any type the model
+    loads travel; a script and a file nothing loads stay out (the check would refuse them),
+    with a warning naming them."""
+    import numpy as np
+
+    from graspdata.release.file_kinds import grasp_release_files
+
+    folder = _copy(tmp_path)
+    heights = np.zeros((2, 2), dtype=np.float32)
+    header = np.array(heights.shape, dtype=np.int32).tobytes()
+    (folder / "terrain.bin").write_bytes(header + heights.tobytes())  # MuJoCo's custom format
+    _edit_mjcf(
+        folder,
+        "<worldbody>",
+        '<asset><hfield name="t" file="terrain.bin" size="1 1 0.1 0.1"/></asset>\n  <worldbody>',
+    )
+    _write_box_stl(folder / "assets" / "pad.stl", 0.005)
+    (folder / "LICENSE").write_text("BSD\n")
+    (folder / "mjcf").mkdir()
+    (folder / "mjcf" / "left.xml").write_text("<mujoco/>")
+    (folder / "setup.sh").write_text("#!/bin/sh\n")
+    (folder / "preview.jpg").write_bytes(b"\xff\xd8")
+    copied = tmp_path / "release" / "hand"
+    with caplog.at_level("WARNING", logger="graspdata.release.assets"):
+        copy_hand_files(load_hand_spec(folder), copied)
+    names = sorted(p.relative_to(copied).as_posix() for p in copied.rglob("*") if p.is_file())
+    assert names == [
+        "LICENSE",
+        "README.md",
+        "assets/pad.stl",
+        MJCF,
+        "grasp_roles.json",
+        "hand.json",
+        "mjcf/left.xml",
+        "terrain.bin",
+    ]
+    assert "preview.jpg, setup.sh" in caplog.text
+    allowed = grasp_release_files(tmp_path / "release", {"hand": {"mjcf": f"hand/{MJCF}"}})
+    assert [allowed.problem(f"hand/{name}") for name in names] == [None] * len(names)
+    assert "not a file of the hand folder" in allowed.problem("hand/setup.sh")

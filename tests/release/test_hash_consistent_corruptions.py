@@ -313,6 +313,37 @@ def _trial_params_not_the_configs(root: Path) -> None:
     save_manifest(root, manifest)
 
 
+def _add_file(relpath: str, data: bytes | Callable[[Path], bytes], mode: int = 0o644):
+    """A file no writer writes, put at ``relpath`` (``data``: its bytes, or made from the
+    release) and listed with its hash, as a script that "adds notes" to a release leaves it."""
+
+    def corrupt(root: Path) -> None:
+        path = root / relpath
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data(root) if callable(data) else data)
+        path.chmod(mode)
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _pickled(_root: Path) -> bytes:
+    import pickle
+
+    return pickle.dumps({"note": "grasps look fine"})
+
+
+def _object_array(_root: Path) -> bytes:
+    import io
+
+    buffer = io.BytesIO()
+    np.save(buffer, np.array([{"a": 1}, None], dtype=object), allow_pickle=True)
+    return buffer.getvalue()
+
+
+SCRIPT = b"#!/bin/sh\necho patched\n"
+
+
 def _bump_count(manifest: dict) -> None:
     manifest["counts"]["grasps"]["train"] += 1
 
@@ -766,6 +797,67 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     (
+        "a pickle listed beside the tables",
+        _add_file("notes.pkl", _pickled),
+        "file-kinds",
+        "notes.pkl: a pickle-like file (.pkl): loading one can run code",
+        False,
+    ),
+    (
+        "a NumPy object array in an object folder",
+        _add_file(f"meshes/{OBJECT}/cloud.npy", _object_array),
+        "file-kinds",
+        f"meshes/{OBJECT}/cloud.npy: a pickle-like file (.npy)",
+        False,
+    ),
+    (
+        "a Parquet file among the parts that is not a part (a glob reads it as grasps)",
+        _add_file("grasps/extra.parquet", lambda root: (root / PART).read_bytes()),
+        "file-kinds",
+        "grasps/extra.parquet: no grasps release holds such a file (grasps/ holds "
+        "grasps/part-NNNNN.parquet)",
+        False,
+    ),
+    (
+        "an executable script at the top",
+        _add_file("install.sh", SCRIPT, 0o755),
+        "file-kinds",
+        "install.sh: no grasps release holds such a file (it holds objects.parquet, grasps/",
+        False,
+    ),
+    (
+        "a script in the hand folder",
+        _add_file("hand/setup.sh", SCRIPT, 0o755),
+        "file-kinds",
+        "hand/setup.sh: not a file of the hand folder: a hand folder holds its MJCF, the files "
+        "it loads, and files of type json, md",
+        False,
+    ),
+    (
+        "a pickle in the hand folder",
+        _add_file("hand/poses.pickle", _pickled),
+        "file-kinds",
+        "hand/poses.pickle: a pickle-like file (.pickle)",
+        False,
+    ),
+    (
+        "a file in a subfolder of an object folder",
+        _add_file(f"meshes/{OBJECT}/old/mesh.obj", lambda root: b"v 0 0 0\n"),
+        "file-kinds",
+        f"meshes/{OBJECT}/old/mesh.obj: no grasps release holds such a file (meshes/ holds "
+        "meshes/<id>/mesh.obj",
+        False,
+    ),
+    (
+        "a plot the card writer does not draw",
+        _add_file(
+            "plots/extra.png", lambda root: (root / "plots/penetration_depth.png").read_bytes()
+        ),
+        "file-kinds",
+        "plots/extra.png: no grasps release holds such a file",
+        False,
+    ),
+    (
         "hand.json of another version",
         _edit_hand_file("hand.json", lambda data: data.update(version="9.9.9")),
         "assets",
@@ -789,6 +881,29 @@ def test_a_rehashed_corruption_fails_the_check_by_name(
     if names_grasp:
         assert any(p.grasp_id and p.grasp_id.startswith(OBJECT) for p in problems)
         assert any(p.file == PART for p in problems)
+
+
+def test_an_unlisted_pickle_is_named_by_both_checks(release, tmp_path):
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    (root / "hand" / "cache.pkl").write_bytes(_pickled(root))
+    report = check_release(root)
+    assert [str(p) for p in report.problems_of("unlisted-files")] == [
+        "hand/cache.pkl: present but not listed in manifest.json"
+    ]
+    assert [str(p) for p in report.problems_of("file-kinds")] == [
+        "hand/cache.pkl: a pickle-like file (.pkl): loading one can run code, and no grasps "
+        "release holds one"
+    ]
+
+
+def test_a_hand_folder_of_a_users_own_kinds_of_file_passes(release, tmp_path):
+    """A user's hand folder may hold notes, a license, meshes and textures beside its MJCF."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    for relpath in ("hand/LICENSE", "hand/NOTES.txt", "hand/assets/pad.STL", "hand/assets/a.mtl"):
+        (root / relpath).parent.mkdir(parents=True, exist_ok=True)
+        (root / relpath).write_text("x\n")
+    save_manifest(root, load_manifest(root))
+    assert check_release(root).status("file-kinds") == "passed"
 
 
 def _rename(manifest: dict) -> None:

@@ -230,6 +230,34 @@ def _tactile_config_protocol(root: Path) -> None:
     _rehash_tactile(root)
 
 
+def _add_file(relpath: str, data: Callable[[Path], bytes]) -> Callable[[Path], None]:
+    """A file no writer writes, listed with its hash."""
+
+    def corrupt(root: Path) -> None:
+        (root / relpath).parent.mkdir(parents=True, exist_ok=True)
+        (root / relpath).write_bytes(data(root))
+        _rehash_tactile(root)
+
+    return corrupt
+
+
+def _object_array(_root: Path) -> bytes:
+    import io
+
+    buffer = io.BytesIO()
+    np.save(buffer, np.array([{"slip": 1.0}], dtype=object), allow_pickle=True)
+    return buffer.getvalue()
+
+
+def _extra_zarr_array(root: Path) -> None:
+    """trials.zarr with an array the layout lacks, listed with its hashes."""
+    from graspdata.tactile import layout
+
+    group = zarr.open_group(root / layout.TRIALS_ZARR, mode="r+")
+    group.create_array("labels", shape=(2,), dtype="int32")[:] = [0, 1]
+    _rehash_tactile(root)
+
+
 TACTILE_CASES = [
     (
         "tactile_params.json not the tactile section's",
@@ -313,6 +341,25 @@ TACTILE_CASES = [
         _edit_params_file(_longer_lift),
         "assets",
         "tactile_params.json: the protocol object does not match protocol_sha256",
+    ),
+    (
+        "a NumPy object array beside the arrays",
+        _add_file("trials.zarr/slips.npy", _object_array),
+        "file-kinds",
+        "trials.zarr/slips.npy: a pickle-like file (.npy)",
+    ),
+    (
+        "an array the layout lacks",
+        _extra_zarr_array,
+        "file-kinds",
+        "trials.zarr/labels/zarr.json: no visual-tactile release holds such a file (trials.zarr/ "
+        "holds trials.zarr/zarr.json, trials.zarr/tactile/zarr.json, trials.zarr/tactile/c/N/N/N",
+    ),
+    (
+        "a script in the hand folder",
+        _add_file("hand/run.py", lambda root: b"import os\n"),
+        "file-kinds",
+        "hand/run.py: not a file of the hand folder",
     ),
     (
         "a solver MuJoCo does not have",
