@@ -28,6 +28,7 @@ from graspdata.release.kinds import ReleaseKind
 from graspdata.release.manifest_model import (
     READABLE_MAJORS,
     GraspManifest,
+    LabelAudit,
     parse_grasp_manifest,
 )
 from graspdata.release.order import OrderError, experience_order, order_rule
@@ -66,8 +67,9 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ),
     (
         "label-audit",
-        "the label audit's counts lie within its sample and the release's trials, its fractions "
-        "are their ratios, its timesteps and seed the trials' and the pipeline's",
+        "the label audit's sample sizes are min(audit_trials, the objects' trials and "
+        "successes), its counts lie within them, its fractions are their ratios, its "
+        "timesteps and seed the trials' and the pipeline's",
     ),
     (
         "experience-order",
@@ -397,7 +399,22 @@ def _check_label_audit(
     stage computes it (``run_label_audit``): ``min(audit_trials, trials)`` trials sampled
     with the pipeline seed, re-run at half the timestep (``audit_params``), full-label
     agreement within success agreement, each fraction its count over ``n_trials``; the hold
-    test on at most ``audit_trials`` successes, its fractions its counts over ``n_grasps``."""
+    test on at most ``audit_trials`` successes, its fractions its counts over ``n_grasps``.
+
+    The sample sizes are exact where the recorded config gives ``simulate.audit_trials``:
+    ``select_for_audit`` draws ``min(audit_trials, len(ids))`` of the ids of every trial of
+    the objects the audit reads (``audited_object_ids``: those not rejected, with trials),
+    and the hold test as many of their successes. The release holds each object's count of
+    both (``n_candidates``, ``n_success`` in ``objects.parquet``, kept and dropped objects
+    alike, unreleased failures included), and with a ``simulate`` section the writer
+    publishes an audit only of exactly these trials (``audit_key``), so ``n_trials`` is
+    ``min(audit_trials, Σ n_candidates)`` and ``hold.n_grasps`` ``min(audit_trials,
+    Σ n_success)`` over the objects not rejected. Which trials were drawn is not checked:
+    the ids come from trials the release may not hold (unreleased failures), and their
+    labels at half the timestep need a re-simulation. Without ``audit_trials`` (a
+    release-only config, whose writer takes the workdir's audit as it is) only the bounds
+    by the objects' trials and successes hold. A label audit without ``hold`` (format 3.0)
+    is not held to have one."""
     audit = manifest.simulation.label_audit
     if audit is None:
         return
@@ -448,6 +465,8 @@ def _check_label_audit(
         if audit.hold and audit.hold.n_grasps > successes:
             message = f"hold.n_grasps {audit.hold.n_grasps}, but the objects had {successes} "
             problems.append(message + "successes (n_success)")
+        if isinstance(audit_trials, int):
+            problems += _audit_sample_sizes(audit, audit_trials, objects)
     if audit.hold:
         hold = audit.hold
         for side in ("palm_down", "palm_up"):
@@ -465,6 +484,29 @@ def _check_label_audit(
         problems.append(message + f"{limits[0].timestep_s:g}")
     for problem in problems:
         report.add("label-audit", "manifest.json", f"simulation.label_audit: {problem}")
+
+
+def _audit_sample_sizes(
+    audit: LabelAudit, audit_trials: int, objects: dict[str, dict[str, Any]]
+) -> list[str]:
+    """The label and hold audits' sample sizes against ``select_for_audit`` on the trials of
+    the objects not rejected (see ``_check_label_audit``)."""
+    audited = [row for row in objects.values() if row["status"] != "rejected"]
+    trials = sum(row["n_candidates"] or 0 for row in audited)
+    successes = sum(row["n_success"] or 0 for row in audited)
+    problems = []
+    samples = [("n_trials", audit.n_trials, trials, "trials", "n_candidates")]
+    if audit.hold:
+        samples.append(("hold.n_grasps", audit.hold.n_grasps, successes, "successes", "n_success"))
+    for name, found, total, what, column in samples:
+        expected = min(audit_trials, total)
+        if found != expected:
+            problems.append(
+                f"{name} {found}, but the audit samples min(pipeline_config.simulate."
+                f"audit_trials {audit_trials}, the {total} {what} of the objects not rejected "
+                f"({column})) = {expected}"
+            )
+    return problems
 
 
 def _check_trial_params(root: Path, manifest: GraspManifest, report: CheckReport) -> None:

@@ -344,6 +344,39 @@ def _object_array(_root: Path) -> bytes:
 SCRIPT = b"#!/bin/sh\necho patched\n"
 
 
+def _audited(audit_trials: int, n_trials: int, n_grasps: int) -> Callable[[dict], None]:
+    """The manifest of a run that audited ``audit_trials`` (its simulate section recorded,
+    the fixture's trial settings) with a label audit of ``n_trials`` and a hold test of
+    ``n_grasps``, every count and fraction consistent."""
+
+    def edit(manifest: dict) -> None:
+        simulate = {"audit_trials": audit_trials, "params": {"check_every_steps": 7}}
+        manifest["pipeline_config"]["simulate"] = {**simulate, "penetration": True}
+        manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+        timestep = manifest["simulation"].get("label_audit", {}).get("nominal_timestep_s")
+        agree, held = n_trials - 1, n_grasps - 1
+        manifest["simulation"]["label_audit"] = {
+            "n_trials": n_trials,
+            "n_success_agree": agree,
+            "n_label_agree": agree,
+            "agreement_fraction": agree / n_trials,
+            "success_agreement_fraction": agree / n_trials,
+            "nominal_timestep_s": timestep,
+            "audit_timestep_s": None if timestep is None else timestep / 2,
+            "seed": 3,
+            "hold": {
+                "duration_s": 1.0,
+                "n_grasps": n_grasps,
+                "n_held_palm_down": held,
+                "n_held_palm_up": held,
+                "held_fraction_palm_down": held / n_grasps,
+                "held_fraction_palm_up": held / n_grasps,
+            },
+        }
+
+    return edit
+
+
 def _bump_count(manifest: dict) -> None:
     manifest["counts"]["grasps"]["train"] += 1
 
@@ -797,6 +830,14 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     (
+        "a label audit of fewer trials than its config's audit_trials",
+        _edit_manifest(_audited(20, 19, 20)),
+        "label-audit",
+        "n_trials 19, but the audit samples min(pipeline_config.simulate.audit_trials 20, the "
+        "110 trials",
+        False,
+    ),
+    (
         "a pickle listed beside the tables",
         _add_file("notes.pkl", _pickled),
         "file-kinds",
@@ -1048,6 +1089,42 @@ def test_the_label_audit_agrees_with_itself_and_the_release(release, tmp_path):
     messages = [str(p) for p in check_release(root).problems_of("label-audit")]
     assert any("hold.n_held_palm_up 7 > hold.n_grasps 5" in m for m in messages), messages
     assert any("is not half nominal_timestep_s" in m for m in messages), messages
+
+
+def test_the_label_audit_samples_exactly_its_rule_s_number_of_trials(release, tmp_path):
+    """With simulate.audit_trials recorded, the audit re-ran min(audit_trials, trials) trials
+    and held min(audit_trials, successes), over every object not rejected (dropped objects'
+    trials and unreleased failures included: objects.parquet counts them)."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    objects = pq.read_table(root / "objects.parquet").to_pylist()
+    trials = sum(r["n_candidates"] for r in objects)
+    successes = sum(r["n_success"] for r in objects)
+    assert (trials, successes) == (110, sum(load_manifest(root)["counts"]["grasps"].values()))
+
+    def messages() -> list[str]:
+        return [str(p) for p in check_release(root).problems_of("label-audit")]
+
+    for audit_trials, n_trials, n_grasps in ((10, 10, 10), (1000, trials, successes)):
+        _edit_manifest(_audited(audit_trials, n_trials, n_grasps))(root)
+        assert messages() == [], (audit_trials, messages())
+    _edit_manifest(_audited(10, 9, 10))(root)
+    assert messages() == [
+        "manifest.json: simulation.label_audit: n_trials 9, but the audit samples "
+        "min(pipeline_config.simulate.audit_trials 10, the 110 trials of the objects not "
+        "rejected (n_candidates)) = 10"
+    ]
+    _edit_manifest(_audited(1000, trials, successes - 1))(root)
+    assert messages() == [
+        f"manifest.json: simulation.label_audit: hold.n_grasps {successes - 1}, but the audit "
+        f"samples min(pipeline_config.simulate.audit_trials 1000, the {successes} successes of "
+        f"the objects not rejected (n_success)) = {successes}"
+    ]
+    # a rejected object's trials are not audited (audited_object_ids)
+    _edit_object("status", "rejected", "mesh_round_ball")(root)
+    _edit_manifest(_audited(1000, trials, successes))(root)
+    assert any("the 98 trials of the objects not rejected" in m for m in messages())
+    _edit_manifest(_audited(1000, 98, successes))(root)
+    assert messages() == []
 
 
 def test_an_unreadable_file_does_not_stop_the_checksum_check_of_the_others(release, tmp_path):
