@@ -5,7 +5,8 @@ manifest, its tables and, for a grasp release, the statistics of the run), so ea
 has a single right value, and a card edited by hand, or left from an earlier build of
 another size, states another. The card is not regenerated and compared whole: a grasp
 card also states figures of trials the release does not hold (the failure reasons of
-unreleased failures), and the prose of every kind's card may change between graspdata
+unreleased failures, of which only the total can be held to the release: a ``total``
+statement), and the prose of every kind's card may change between graspdata
 versions while a published release, and its card, stays as it is. So each kind names the
 statements its card makes (:class:`Stated`: a pattern whose groups are the figures, and
 the values the manifest gives them) and each statement the card makes must have the
@@ -41,7 +42,10 @@ class Stated:
     ``table``, a table's header row, to that table's rows (another table's rows may start
     with the same cell: an object family named ``test``). With ``every``, ``pattern`` is a
     row matched as often as the table has it: when the table is in the card, its rows must
-    be ``expected`` (a list).
+    be ``expected`` (a list). With ``total`` (what the sum is, for the message), ``pattern``
+    is every row of the table and the rows' last figures sum to ``expected``'s one figure:
+    a table whose rows the release cannot give one by one (the failure reasons of trials it
+    does not hold) but whose sum it can.
     """
 
     what: str
@@ -50,6 +54,7 @@ class Stated:
     section: str | None = None
     table: str | None = None
     every: bool = False
+    total: str | None = None
 
 
 def _as_text(values: Iterable[Any]) -> tuple[str, ...]:
@@ -82,6 +87,9 @@ def _check_statement(text: str, stated: Stated, file: str, report: CheckReport) 
     if where is None:
         return
     within = f" (section {stated.section!r})" if stated.section else ""
+    if stated.total is not None:
+        _check_total(where, stated, within, file, report)
+        return
     if stated.every:
         found = Counter(_as_text(m.groups()) for m in re.finditer(stated.pattern, where, re.M))
         expected = Counter(_as_text(row) for row in stated.expected)
@@ -102,6 +110,27 @@ def _check_statement(text: str, stated: Stated, file: str, report: CheckReport) 
             f"{stated.what}{within}: the card states {_shown(found)}, the manifest "
             f"{_shown(expected)}"
         )
+        report.add(CHECK[0], file, message)
+
+
+_SEPARATOR_ROW = re.compile(r"^\|(?:\s*:?-+:?\s*\|)+$")
+
+
+def _check_total(where: str, stated: Stated, within: str, file: str, report: CheckReport) -> None:
+    """A ``total`` statement: every row of the table matches, and their sum is expected."""
+    (expected,) = stated.expected
+    if expected is None:
+        return  # a figure the release does not hold
+    rows = [line for line in where.splitlines() if line and not _SEPARATOR_ROW.match(line)]
+    found = 0
+    for row in rows:
+        match = re.match(stated.pattern, row)
+        if match is None:
+            report.add(CHECK[0], file, f"{stated.what}{within}: row {row!r} is not one it sums")
+            return
+        found += int(match.groups()[-1])
+    if found != expected:
+        message = f"{stated.what}{within}: its rows sum to {found}, {stated.total} {expected}"
         report.add(CHECK[0], file, message)
 
 

@@ -522,8 +522,35 @@ def _check_trial_params(root: Path, manifest: GraspManifest, report: CheckReport
         report.add("hand", relpath, "params_sha256 != manifest simulation.params_sha256")
 
 
-def _card_statements(m: dict[str, Any]) -> list[Stated]:
-    """What a grasp release's card (``graspdata.release.datacard``) states of its manifest."""
+def _failure_total(objects: dict[str, dict[str, Any]] | None) -> list[Stated]:
+    """The card's failure-reason table covers every trial of the kept objects, released or
+    not (``GraspStats.add_object``: each kept object's whole trial file), and a trial has a
+    failure reason exactly when it failed (the trials contract, which ``read_trials``
+    enforces): its rows sum to the kept objects' ``n_candidates - n_success`` in
+    ``objects.parquet`` (whose rows the counts and filter-rule checks hold to the manifest
+    and the grasps). Each reason's count needs the unreleased trials, so only the sum is
+    held; a card of another wording (another heading) is not checked."""
+    if objects is None:
+        return []
+    kept = [row for row in objects.values() if row["kept"]]
+    failures = sum((row["n_candidates"] or 0) - (row["n_success"] or 0) for row in kept)
+    return [
+        Stated(
+            "failure reasons table",
+            r"^\| ([^|]+?) \| (\d+) \|$",
+            (failures,),
+            section="### Failure reasons (all trials of kept objects)",
+            table="| reason | trials |",
+            total="the kept objects' n_candidates - n_success (objects.parquet) sum to",
+        )
+    ]
+
+
+def _card_statements(
+    m: dict[str, Any], object_rows: dict[str, dict[str, Any]] | None = None
+) -> list[Stated]:
+    """What a grasp release's card (``graspdata.release.datacard``) states of its manifest
+    (and, where ``objects.parquet`` could be read, of its rows ``object_rows``)."""
     counts, hand, split, rule = m["counts"], m["hand"], m["split"], m["filter"]
     grasps, ratios = counts["grasps"], split["ratios"]
     total, kept, objects = counts["grasps_total"], counts["objects_kept"], counts["objects_total"]
@@ -608,6 +635,7 @@ def _card_statements(m: dict[str, Any]) -> list[Stated]:
         ),
         Stated("version", r"version (\S+) is immutable", (m["version"],)),
         Stated("format version", r"^- Release layout format (\S+)\.$", (m["format_version"],)),
+        *_failure_total(object_rows),
     ]
 
 
@@ -653,7 +681,8 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
     with report.guard("data-card", layout.DATA_CARD):
         assets.check_data_card(root, report)
     with report.guard(card_figures.CHECK[0], layout.DATA_CARD):
-        card_figures.check_card_figures(root, layout.DATA_CARD, _card_statements(payload), report)
+        statements = _card_statements(payload, objects)
+        card_figures.check_card_figures(root, layout.DATA_CARD, statements, report)
 
 
 def _manifest_problems(payload: dict[str, Any]) -> list[str]:

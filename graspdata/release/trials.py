@@ -111,8 +111,11 @@ def read_trials(path: Path, object_id: str, expected_params_sha256: str) -> pa.T
     """One object's trials, checked against the contract and sorted by ``candidate_index``.
 
     Checks: the Arrow schema, that every row belongs to ``object_id``, unique candidate
-    indices, grasp ids of the form ``<object_id>-<candidate_index:06d>`` and one
-    parameter hash equal to that of ``trial_params.json``.
+    indices, grasp ids of the form ``<object_id>-<candidate_index:06d>``, a
+    ``failure_reason`` exactly where ``success`` is false (the data card counts the
+    failures of unreleased trials by their reasons, which ``graspdata check`` holds to
+    ``n_candidates - n_success``) and one parameter hash equal to that of
+    ``trial_params.json``.
     """
     _check_schema(path, pq.read_schema(path))
     table = pq.read_table(path).cast(arrow_schema(TRIALS_SCHEMA))
@@ -129,6 +132,14 @@ def read_trials(path: Path, object_id: str, expected_params_sha256: str) -> pa.T
     if pc.any(bad).as_py():
         first = table.column("grasp_id").filter(bad)[0].as_py()
         raise TrialsError(f"{path}: grasp_id {first!r} is not <object_id>-<candidate_index:06d>")
+    disagree = pc.equal(table.column("success"), pc.is_valid(table.column("failure_reason")))
+    if pc.any(disagree).as_py():
+        first = table.filter(disagree).slice(0, 1).to_pylist()[0]
+        raise TrialsError(
+            f"{path}: grasp {first['grasp_id']}: success {first['success']} with failure_reason "
+            f"{first['failure_reason']!r} (a failure_reason exactly when success is false: "
+            "schemas/trials.schema.json)"
+        )
     hashes = pc.unique(table.column("params_sha256")).to_pylist()
     if hashes != [expected_params_sha256]:
         raise TrialsError(

@@ -249,3 +249,21 @@ def test_a_hand_whose_mjcf_sits_in_a_subfolder_checks(release_copy):
     save_manifest(release_copy, manifest)
     report = check_release(release_copy)
     assert report.ok, "\n".join(report.lines())
+
+
+def test_a_card_without_failures_states_a_total_of_none(tmp_path):
+    """A release whose kept objects never failed draws the failure table as one row, none 0."""
+    from graspdata.checks.card_figures import check_card_figures
+    from graspdata.checks.grasp_release import _failure_total
+    from graspdata.checks.report import CheckReport
+
+    card = "### Failure reasons (all trials of kept objects)\n\n| reason | trials |\n|---|---|\n"
+    (tmp_path / "data_card.md").write_text(card + "| none | 0 |\n\n### Next\n")
+    for n_candidates, problems in ((4, []), (5, ["its rows sum to 0, the kept objects'"])):
+        objects = {"a": {"kept": True, "n_candidates": n_candidates, "n_success": 4}}
+        objects["b"] = {"kept": False, "n_candidates": 9, "n_success": 0}  # not in the table
+        report = CheckReport(tmp_path, CHECKS)
+        check_card_figures(tmp_path, "data_card.md", _failure_total(objects), report)
+        messages = _messages(report, "card-figures")
+        assert len(messages) == len(problems)
+        assert all(p in m for p, m in zip(problems, messages, strict=True)), messages

@@ -34,6 +34,7 @@ from tests.release.corrupt import (
     rewrite_row_group,
     save_manifest,
 )
+from tests.release.synthetic import FAILURE_REASONS
 
 OBJECT = "mesh_boxes_small_box"
 
@@ -830,6 +831,24 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     (
+        "a data card with one failure more of a reason (its unreleased trials included)",
+        _edit_card(rf"^(\| (?:{'|'.join(FAILURE_REASONS)}) \| )(\d+)( \|)$", _one_more),
+        "card-figures",
+        "data_card.md: failure reasons table (section '### Failure reasons (all trials of kept "
+        "objects)'): its rows sum to ",
+        False,
+    ),
+    (
+        "a failure reason row of no count",
+        _edit_card(
+            rf"^(\| (?:{'|'.join(FAILURE_REASONS)}) \| )(\d+)( \|)$",
+            lambda m: f"{m[1]}many{m[3]}",
+        ),
+        "card-figures",
+        "is not one it sums",
+        False,
+    ),
+    (
         "a label audit of fewer trials than its config's audit_trials",
         _edit_manifest(_audited(20, 19, 20)),
         "label-audit",
@@ -1135,6 +1154,17 @@ def test_an_unreadable_file_does_not_stop_the_checksum_check_of_the_others(relea
     messages = [str(p) for p in report.problems_of("checksums")]
     assert messages and all("crc32c" in m for m in messages), messages  # no "cannot be checked"
     assert report.problems_of("table-schemas")  # the unreadable table, named where it belongs
+
+
+def test_the_failure_reasons_sum_to_the_kept_objects_failed_trials(release, release_with_failures):
+    """The card's failure table counts every trial of the kept objects, released or not."""
+    for root in (release, release_with_failures):
+        objects = pq.read_table(root / "objects.parquet").to_pylist()
+        failed = sum(r["n_candidates"] - r["n_success"] for r in objects if r["kept"])
+        card = (root / "data_card.md").read_text()
+        table = card[card.index("| reason | trials |") :].split("\n\n")[0].splitlines()[2:]
+        assert sum(int(row.split("|")[2]) for row in table) == failed > 0
+        assert check_release(root).status("card-figures") == "passed"
 
 
 def test_a_family_named_like_a_split_is_not_a_split_row(release, tmp_path):

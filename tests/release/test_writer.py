@@ -241,6 +241,26 @@ def test_trials_of_other_parameters_are_refused(object_workdir, tmp_path):
         run_release_stage(work, release_config(), tmp_path / "releases", None)
 
 
+def test_a_trial_failed_without_a_reason_is_refused(object_workdir, tmp_path):
+    """The card counts the unreleased failures by reason and the check holds their sum to
+    n_candidates - n_success: a trial file breaking the contract stops the release early,
+    naming the trial, instead of failing the card's check."""
+    import pyarrow as pa
+
+    work = copy_workdir(object_workdir, tmp_path / "work")
+    path = trial_path(work, "mesh_round_can")
+    table = pq.read_table(path)
+    reasons = table.column("failure_reason").to_pylist()
+    row = next(i for i, reason in enumerate(reasons) if reason is not None)
+    reasons[row] = None
+    index = table.column_names.index("failure_reason")
+    field = table.schema.field(index)
+    pq.write_table(table.set_column(index, field, pa.array(reasons, field.type)), path)
+    grasp = table.column("grasp_id")[row].as_py()
+    with pytest.raises(TrialsError, match=f"grasp {grasp}: success False with failure_reason None"):
+        run_release_stage(work, release_config(), tmp_path / "releases", None)
+
+
 def test_nothing_to_release_is_a_clear_error(object_workdir, tmp_path):
     work = copy_workdir(object_workdir, tmp_path / "work", {k: (5, 0.0) for k in CANDIDATES})
     with pytest.raises(PlanError, match="no object passes the filter"):
