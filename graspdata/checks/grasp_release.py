@@ -22,11 +22,13 @@ from graspdata.checks.columns import arrow_schema_problems
 from graspdata.checks.report import CheckReport
 from graspdata.config import ExperienceOrderConfig, FilterStageConfig, SimulateStageConfig
 from graspdata.release import layout
+from graspdata.release.file_kinds import grasp_release_files
 from graspdata.release.filter import decide
 from graspdata.release.kinds import ReleaseKind
 from graspdata.release.manifest_model import (
     READABLE_MAJORS,
     GraspManifest,
+    LabelAudit,
     parse_grasp_manifest,
 )
 from graspdata.release.order import OrderError, experience_order, order_rule
@@ -65,8 +67,9 @@ CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ),
     (
         "label-audit",
-        "the label audit's counts lie within its sample and the release's trials, its fractions "
-        "are their ratios, its timesteps and seed the trials' and the pipeline's",
+        "the label audit's sample sizes are min(audit_trials, the objects' trials and "
+        "successes), its counts lie within them, its fractions are their ratios, its "
+        "timesteps and seed the trials' and the pipeline's",
     ),
     (
         "experience-order",
@@ -396,7 +399,22 @@ def _check_label_audit(
     stage computes it (``run_label_audit``): ``min(audit_trials, trials)`` trials sampled
     with the pipeline seed, re-run at half the timestep (``audit_params``), full-label
     agreement within success agreement, each fraction its count over ``n_trials``; the hold
-    test on at most ``audit_trials`` successes, its fractions its counts over ``n_grasps``."""
+    test on at most ``audit_trials`` successes, its fractions its counts over ``n_grasps``.
+
+    The sample sizes are exact where the recorded config gives ``simulate.audit_trials``:
+    ``select_for_audit`` draws ``min(audit_trials, len(ids))`` of the ids of every trial of
+    the objects the audit reads (``audited_object_ids``: those not rejected, with trials),
+    and the hold test as many of their successes. The release holds each object's count of
+    both (``n_candidates``, ``n_success`` in ``objects.parquet``, kept and dropped objects
+    alike, unreleased failures included), and with a ``simulate`` section the writer
+    publishes an audit only of exactly these trials (``audit_key``), so ``n_trials`` is
+    ``min(audit_trials, Σ n_candidates)`` and ``hold.n_grasps`` ``min(audit_trials,
+    Σ n_success)`` over the objects not rejected. Which trials were drawn is not checked:
+    the ids come from trials the release may not hold (unreleased failures), and their
+    labels at half the timestep need a re-simulation. Without ``audit_trials`` (a
+    release-only config, whose writer takes the workdir's audit as it is) only the bounds
+    by the objects' trials and successes hold. A label audit without ``hold`` (format 3.0)
+    is not held to have one."""
     audit = manifest.simulation.label_audit
     if audit is None:
         return
@@ -447,6 +465,8 @@ def _check_label_audit(
         if audit.hold and audit.hold.n_grasps > successes:
             message = f"hold.n_grasps {audit.hold.n_grasps}, but the objects had {successes} "
             problems.append(message + "successes (n_success)")
+        if isinstance(audit_trials, int):
+            problems += _audit_sample_sizes(audit, audit_trials, objects)
     if audit.hold:
         hold = audit.hold
         for side in ("palm_down", "palm_up"):
@@ -466,6 +486,29 @@ def _check_label_audit(
         report.add("label-audit", "manifest.json", f"simulation.label_audit: {problem}")
 
 
+def _audit_sample_sizes(
+    audit: LabelAudit, audit_trials: int, objects: dict[str, dict[str, Any]]
+) -> list[str]:
+    """The label and hold audits' sample sizes against ``select_for_audit`` on the trials of
+    the objects not rejected (see ``_check_label_audit``)."""
+    audited = [row for row in objects.values() if row["status"] != "rejected"]
+    trials = sum(row["n_candidates"] or 0 for row in audited)
+    successes = sum(row["n_success"] or 0 for row in audited)
+    problems = []
+    samples = [("n_trials", audit.n_trials, trials, "trials", "n_candidates")]
+    if audit.hold:
+        samples.append(("hold.n_grasps", audit.hold.n_grasps, successes, "successes", "n_success"))
+    for name, found, total, what, column in samples:
+        expected = min(audit_trials, total)
+        if found != expected:
+            problems.append(
+                f"{name} {found}, but the audit samples min(pipeline_config.simulate."
+                f"audit_trials {audit_trials}, the {total} {what} of the objects not rejected "
+                f"({column})) = {expected}"
+            )
+    return problems
+
+
 def _check_trial_params(root: Path, manifest: GraspManifest, report: CheckReport) -> None:
     """The shipped trial settings are intact and are the ones the grasps name."""
     relpath = manifest.simulation.trial_params
@@ -479,8 +522,35 @@ def _check_trial_params(root: Path, manifest: GraspManifest, report: CheckReport
         report.add("hand", relpath, "params_sha256 != manifest simulation.params_sha256")
 
 
-def _card_statements(m: dict[str, Any]) -> list[Stated]:
-    """What a grasp release's card (``graspdata.release.datacard``) states of its manifest."""
+def _failure_total(objects: dict[str, dict[str, Any]] | None) -> list[Stated]:
+    """The card's failure-reason table covers every trial of the kept objects, released or
+    not (``GraspStats.add_object``: each kept object's whole trial file), and a trial has a
+    failure reason exactly when it failed (the trials contract, which ``read_trials``
+    enforces): its rows sum to the kept objects' ``n_candidates - n_success`` in
+    ``objects.parquet`` (whose rows the counts and filter-rule checks hold to the manifest
+    and the grasps). Each reason's count needs the unreleased trials, so only the sum is
+    held; a card of another wording (another heading) is not checked."""
+    if objects is None:
+        return []
+    kept = [row for row in objects.values() if row["kept"]]
+    failures = sum((row["n_candidates"] or 0) - (row["n_success"] or 0) for row in kept)
+    return [
+        Stated(
+            "failure reasons table",
+            r"^\| ([^|]+?) \| (\d+) \|$",
+            (failures,),
+            section="### Failure reasons (all trials of kept objects)",
+            table="| reason | trials |",
+            total="the kept objects' n_candidates - n_success (objects.parquet) sum to",
+        )
+    ]
+
+
+def _card_statements(
+    m: dict[str, Any], object_rows: dict[str, dict[str, Any]] | None = None
+) -> list[Stated]:
+    """What a grasp release's card (``graspdata.release.datacard``) states of its manifest
+    (and, where ``objects.parquet`` could be read, of its rows ``object_rows``)."""
     counts, hand, split, rule = m["counts"], m["hand"], m["split"], m["filter"]
     grasps, ratios = counts["grasps"], split["ratios"]
     total, kept, objects = counts["grasps_total"], counts["objects_kept"], counts["objects_total"]
@@ -565,6 +635,7 @@ def _card_statements(m: dict[str, Any]) -> list[Stated]:
         ),
         Stated("version", r"version (\S+) is immutable", (m["version"],)),
         Stated("format version", r"^- Release layout format (\S+)\.$", (m["format_version"],)),
+        *_failure_total(object_rows),
     ]
 
 
@@ -610,7 +681,8 @@ def _check_content(root: Path, payload: dict[str, Any], report: CheckReport) -> 
     with report.guard("data-card", layout.DATA_CARD):
         assets.check_data_card(root, report)
     with report.guard(card_figures.CHECK[0], layout.DATA_CARD):
-        card_figures.check_card_figures(root, layout.DATA_CARD, _card_statements(payload), report)
+        statements = _card_statements(payload, objects)
+        card_figures.check_card_figures(root, layout.DATA_CARD, statements, report)
 
 
 def _manifest_problems(payload: dict[str, Any]) -> list[str]:
@@ -626,4 +698,5 @@ RELEASE_KIND = ReleaseKind(
     check_content=_check_content,
     readable_majors=READABLE_MAJORS,
     checksums_since="3.2.0",
+    release_files=grasp_release_files,
 )

@@ -34,6 +34,7 @@ from tests.release.corrupt import (
     rewrite_row_group,
     save_manifest,
 )
+from tests.release.synthetic import FAILURE_REASONS
 
 OBJECT = "mesh_boxes_small_box"
 
@@ -311,6 +312,70 @@ def _trial_params_not_the_configs(root: Path) -> None:
     manifest["pipeline_config"]["simulate"] = {"audit_trials": 0, "params": {}, "penetration": True}
     manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
     save_manifest(root, manifest)
+
+
+def _add_file(relpath: str, data: bytes | Callable[[Path], bytes], mode: int = 0o644):
+    """A file no writer writes, put at ``relpath`` (``data``: its bytes, or made from the
+    release) and listed with its hash, as a script that "adds notes" to a release leaves it."""
+
+    def corrupt(root: Path) -> None:
+        path = root / relpath
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data(root) if callable(data) else data)
+        path.chmod(mode)
+        save_manifest(root, load_manifest(root))
+
+    return corrupt
+
+
+def _pickled(_root: Path) -> bytes:
+    import pickle
+
+    return pickle.dumps({"note": "grasps look fine"})
+
+
+def _object_array(_root: Path) -> bytes:
+    import io
+
+    buffer = io.BytesIO()
+    np.save(buffer, np.array([{"a": 1}, None], dtype=object), allow_pickle=True)
+    return buffer.getvalue()
+
+
+SCRIPT = b"#!/bin/sh\necho patched\n"
+
+
+def _audited(audit_trials: int, n_trials: int, n_grasps: int) -> Callable[[dict], None]:
+    """The manifest of a run that audited ``audit_trials`` (its simulate section recorded,
+    the fixture's trial settings) with a label audit of ``n_trials`` and a hold test of
+    ``n_grasps``, every count and fraction consistent."""
+
+    def edit(manifest: dict) -> None:
+        simulate = {"audit_trials": audit_trials, "params": {"check_every_steps": 7}}
+        manifest["pipeline_config"]["simulate"] = {**simulate, "penetration": True}
+        manifest["pipeline_config_sha256"] = sha256_json(manifest["pipeline_config"])
+        timestep = manifest["simulation"].get("label_audit", {}).get("nominal_timestep_s")
+        agree, held = n_trials - 1, n_grasps - 1
+        manifest["simulation"]["label_audit"] = {
+            "n_trials": n_trials,
+            "n_success_agree": agree,
+            "n_label_agree": agree,
+            "agreement_fraction": agree / n_trials,
+            "success_agreement_fraction": agree / n_trials,
+            "nominal_timestep_s": timestep,
+            "audit_timestep_s": None if timestep is None else timestep / 2,
+            "seed": 3,
+            "hold": {
+                "duration_s": 1.0,
+                "n_grasps": n_grasps,
+                "n_held_palm_down": held,
+                "n_held_palm_up": held,
+                "held_fraction_palm_down": held / n_grasps,
+                "held_fraction_palm_up": held / n_grasps,
+            },
+        }
+
+    return edit
 
 
 def _bump_count(manifest: dict) -> None:
@@ -766,6 +831,93 @@ CASES: list[tuple[str, Callable[[Path], None], str, str, bool]] = [
         False,
     ),
     (
+        "a data card with one failure more of a reason (its unreleased trials included)",
+        _edit_card(rf"^(\| (?:{'|'.join(FAILURE_REASONS)}) \| )(\d+)( \|)$", _one_more),
+        "card-figures",
+        "data_card.md: failure reasons table (section '### Failure reasons (all trials of kept "
+        "objects)'): its rows sum to ",
+        False,
+    ),
+    (
+        "a failure reason row of no count",
+        _edit_card(
+            rf"^(\| (?:{'|'.join(FAILURE_REASONS)}) \| )(\d+)( \|)$",
+            lambda m: f"{m[1]}many{m[3]}",
+        ),
+        "card-figures",
+        "is not one it sums",
+        False,
+    ),
+    (
+        "a label audit of fewer trials than its config's audit_trials",
+        _edit_manifest(_audited(20, 19, 20)),
+        "label-audit",
+        "n_trials 19, but the audit samples min(pipeline_config.simulate.audit_trials 20, the "
+        "110 trials",
+        False,
+    ),
+    (
+        "a pickle listed beside the tables",
+        _add_file("notes.pkl", _pickled),
+        "file-kinds",
+        "notes.pkl: a pickle-like file (.pkl): loading one can run code",
+        False,
+    ),
+    (
+        "a NumPy object array in an object folder",
+        _add_file(f"meshes/{OBJECT}/cloud.npy", _object_array),
+        "file-kinds",
+        f"meshes/{OBJECT}/cloud.npy: a pickle-like file (.npy)",
+        False,
+    ),
+    (
+        "a Parquet file among the parts that is not a part (a glob reads it as grasps)",
+        _add_file("grasps/extra.parquet", lambda root: (root / PART).read_bytes()),
+        "file-kinds",
+        "grasps/extra.parquet: no grasps release holds such a file (grasps/ holds "
+        "grasps/part-NNNNN.parquet)",
+        False,
+    ),
+    (
+        "an executable script at the top",
+        _add_file("install.sh", SCRIPT, 0o755),
+        "file-kinds",
+        "install.sh: no grasps release holds such a file (it holds objects.parquet, grasps/",
+        False,
+    ),
+    (
+        "a script in the hand folder",
+        _add_file("hand/setup.sh", SCRIPT, 0o755),
+        "file-kinds",
+        "hand/setup.sh: not a file of the hand folder: a hand folder holds its MJCF, the files "
+        "it loads, and files of type json, md",
+        False,
+    ),
+    (
+        "a pickle in the hand folder",
+        _add_file("hand/poses.pickle", _pickled),
+        "file-kinds",
+        "hand/poses.pickle: a pickle-like file (.pickle)",
+        False,
+    ),
+    (
+        "a file in a subfolder of an object folder",
+        _add_file(f"meshes/{OBJECT}/old/mesh.obj", lambda root: b"v 0 0 0\n"),
+        "file-kinds",
+        f"meshes/{OBJECT}/old/mesh.obj: no grasps release holds such a file (meshes/ holds "
+        "meshes/<id>/mesh.obj",
+        False,
+    ),
+    (
+        "a plot the card writer does not draw",
+        _add_file(
+            "plots/extra.png", lambda root: (root / "plots/penetration_depth.png").read_bytes()
+        ),
+        "file-kinds",
+        "plots/extra.png: no grasps release holds such a file",
+        False,
+    ),
+    (
         "hand.json of another version",
         _edit_hand_file("hand.json", lambda data: data.update(version="9.9.9")),
         "assets",
@@ -789,6 +941,29 @@ def test_a_rehashed_corruption_fails_the_check_by_name(
     if names_grasp:
         assert any(p.grasp_id and p.grasp_id.startswith(OBJECT) for p in problems)
         assert any(p.file == PART for p in problems)
+
+
+def test_an_unlisted_pickle_is_named_by_both_checks(release, tmp_path):
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    (root / "hand" / "cache.pkl").write_bytes(_pickled(root))
+    report = check_release(root)
+    assert [str(p) for p in report.problems_of("unlisted-files")] == [
+        "hand/cache.pkl: present but not listed in manifest.json"
+    ]
+    assert [str(p) for p in report.problems_of("file-kinds")] == [
+        "hand/cache.pkl: a pickle-like file (.pkl): loading one can run code, and no grasps "
+        "release holds one"
+    ]
+
+
+def test_a_hand_folder_of_a_users_own_kinds_of_file_passes(release, tmp_path):
+    """A user's hand folder may hold notes, a license, meshes and textures beside its MJCF."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    for relpath in ("hand/LICENSE", "hand/NOTES.txt", "hand/assets/pad.STL", "hand/assets/a.mtl"):
+        (root / relpath).parent.mkdir(parents=True, exist_ok=True)
+        (root / relpath).write_text("x\n")
+    save_manifest(root, load_manifest(root))
+    assert check_release(root).status("file-kinds") == "passed"
 
 
 def _rename(manifest: dict) -> None:
@@ -935,6 +1110,42 @@ def test_the_label_audit_agrees_with_itself_and_the_release(release, tmp_path):
     assert any("is not half nominal_timestep_s" in m for m in messages), messages
 
 
+def test_the_label_audit_samples_exactly_its_rule_s_number_of_trials(release, tmp_path):
+    """With simulate.audit_trials recorded, the audit re-ran min(audit_trials, trials) trials
+    and held min(audit_trials, successes), over every object not rejected (dropped objects'
+    trials and unreleased failures included: objects.parquet counts them)."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+    objects = pq.read_table(root / "objects.parquet").to_pylist()
+    trials = sum(r["n_candidates"] for r in objects)
+    successes = sum(r["n_success"] for r in objects)
+    assert (trials, successes) == (110, sum(load_manifest(root)["counts"]["grasps"].values()))
+
+    def messages() -> list[str]:
+        return [str(p) for p in check_release(root).problems_of("label-audit")]
+
+    for audit_trials, n_trials, n_grasps in ((10, 10, 10), (1000, trials, successes)):
+        _edit_manifest(_audited(audit_trials, n_trials, n_grasps))(root)
+        assert messages() == [], (audit_trials, messages())
+    _edit_manifest(_audited(10, 9, 10))(root)
+    assert messages() == [
+        "manifest.json: simulation.label_audit: n_trials 9, but the audit samples "
+        "min(pipeline_config.simulate.audit_trials 10, the 110 trials of the objects not "
+        "rejected (n_candidates)) = 10"
+    ]
+    _edit_manifest(_audited(1000, trials, successes - 1))(root)
+    assert messages() == [
+        f"manifest.json: simulation.label_audit: hold.n_grasps {successes - 1}, but the audit "
+        f"samples min(pipeline_config.simulate.audit_trials 1000, the {successes} successes of "
+        f"the objects not rejected (n_success)) = {successes}"
+    ]
+    # a rejected object's trials are not audited (audited_object_ids)
+    _edit_object("status", "rejected", "mesh_round_ball")(root)
+    _edit_manifest(_audited(1000, trials, successes))(root)
+    assert any("the 98 trials of the objects not rejected" in m for m in messages())
+    _edit_manifest(_audited(1000, 98, successes))(root)
+    assert messages() == []
+
+
 def test_an_unreadable_file_does_not_stop_the_checksum_check_of_the_others(release, tmp_path):
     root = Path(shutil.copytree(release, tmp_path / "release"))
     (root / "objects.parquet").write_bytes(b"not parquet")
@@ -943,6 +1154,17 @@ def test_an_unreadable_file_does_not_stop_the_checksum_check_of_the_others(relea
     messages = [str(p) for p in report.problems_of("checksums")]
     assert messages and all("crc32c" in m for m in messages), messages  # no "cannot be checked"
     assert report.problems_of("table-schemas")  # the unreadable table, named where it belongs
+
+
+def test_the_failure_reasons_sum_to_the_kept_objects_failed_trials(release, release_with_failures):
+    """The card's failure table counts every trial of the kept objects, released or not."""
+    for root in (release, release_with_failures):
+        objects = pq.read_table(root / "objects.parquet").to_pylist()
+        failed = sum(r["n_candidates"] - r["n_success"] for r in objects if r["kept"])
+        card = (root / "data_card.md").read_text()
+        table = card[card.index("| reason | trials |") :].split("\n\n")[0].splitlines()[2:]
+        assert sum(int(row.split("|")[2]) for row in table) == failed > 0
+        assert check_release(root).status("card-figures") == "passed"
 
 
 def test_a_family_named_like_a_split_is_not_a_split_row(release, tmp_path):
