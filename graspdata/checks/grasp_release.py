@@ -33,8 +33,11 @@ from graspdata.release.manifest_model import (
 )
 from graspdata.release.order import OrderError, experience_order, order_rule
 from graspdata.release.trials import TrialCounts, trial_params_problems
-from graspdata.schemas import table_problems
+from graspdata.schemas import format_at_least, table_problems
 from graspdata.trial_params import SimParams, settings_differences, sim_params_from_json
+
+# Since 3.1.0 the label audit carries its hold test (graspdata.release.layout).
+HOLD_AUDIT_SINCE = "3.1.0"
 
 CONTENT_CHECKS: tuple[tuple[str, str], ...] = (
     ("table-schemas", "objects.parquet and grasps/part-*.parquet obey their schemas"),
@@ -413,8 +416,8 @@ def _check_label_audit(
     the ids come from trials the release may not hold (unreleased failures), and their
     labels at half the timestep need a re-simulation. Without ``audit_trials`` (a
     release-only config, whose writer takes the workdir's audit as it is) only the bounds
-    by the objects' trials and successes hold. A label audit without ``hold`` (format 3.0)
-    is not held to have one."""
+    by the objects' trials and successes hold. A label audit of format 3.0 has no ``hold``;
+    from ``HOLD_AUDIT_SINCE`` on, one the simulate stage wrote always has it."""
     audit = manifest.simulation.label_audit
     if audit is None:
         return
@@ -448,6 +451,11 @@ def _check_label_audit(
     audit_trials = simulate.get("audit_trials") if isinstance(simulate, dict) else None
     sampled = [("n_trials", n)] + ([("hold.n_grasps", audit.hold.n_grasps)] if audit.hold else [])
     if isinstance(audit_trials, int):
+        if audit.hold is None and format_at_least(manifest.format_version, HOLD_AUDIT_SINCE):
+            problems.append(
+                f"no hold audit: the simulate stage writes one with every label audit "
+                f"since format {HOLD_AUDIT_SINCE}"
+            )
         for name, count in sampled:
             if count > audit_trials:
                 problems.append(

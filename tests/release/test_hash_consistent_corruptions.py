@@ -1177,3 +1177,20 @@ def test_a_family_named_like_a_split_is_not_a_split_row(release, tmp_path):
     assert len(re.findall(r"^\| test \|", card, re.M)) == 2  # the split's row and the family's
     report = check_release(root)
     assert report.ok, report.lines()
+
+
+def test_a_label_audit_without_its_hold_test_fails_since_format_3_1(release, tmp_path):
+    """Since 3.1.0 the simulate stage writes the hold test with every label audit, so one
+    without it (deleted by a script) fails."""
+    root = Path(shutil.copytree(release, tmp_path / "release"))
+
+    def without_hold(manifest: dict) -> None:
+        _audited(10, 10, 10)(manifest)
+        del manifest["simulation"]["label_audit"]["hold"]
+
+    _edit_manifest(without_hold)(root)
+    messages = [str(p) for p in check_release(root).problems_of("label-audit")]
+    assert messages == [
+        "manifest.json: simulation.label_audit: no hold audit: the simulate stage writes one "
+        "with every label audit since format 3.1.0"
+    ]
